@@ -1,0 +1,93 @@
+"""Axisymmetric small-strain kinematics in UFL.
+
+Coordinates are (r, z) = (x[0], x[1]); the axis of symmetry is r = 0. A displacement
+is u = (u_r, u_z). The strain has the four non-zero components
+(ε_rr, ε_zz, ε_θθ = u_r / r, ε_rz), and volume and surface integrals carry the weight
+2πr. Stresses are stored as 4-vectors (σ_rr, σ_zz, σ_θθ, σ_rz).
+
+The :class:`Kinematics` protocol is the seam where finite-strain kinematics will plug
+in: the rest of the package only asks for ``strain``, ``weight`` and the vector/tensor
+conversions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol
+
+import ufl
+
+__all__ = [
+    "AxisymmetricSmallStrain",
+    "Kinematics",
+    "elastic_stress",
+    "von_mises",
+]
+
+
+class Kinematics(Protocol):
+    """What the balance law needs from a kinematic description."""
+
+    def strain(self, u: Any) -> Any:
+        """Strain tensor (3x3 UFL tensor) of displacement ``u``."""
+
+    def weight(self) -> Any:
+        """Volume/area weight of the integrals (2πr for axisymmetry)."""
+
+    def to_vector(self, t: Any) -> Any:
+        """Symmetric 3x3 tensor -> 4-vector (rr, zz, θθ, rz)."""
+
+    def to_tensor(self, v: Any) -> Any:
+        """4-vector (rr, zz, θθ, rz) -> symmetric 3x3 tensor."""
+
+
+class AxisymmetricSmallStrain:
+    """Linearised axisymmetric kinematics on a mesh in the (r, z) half-plane."""
+
+    def __init__(self, mesh: Any):
+        self.mesh = mesh
+        self.x = ufl.SpatialCoordinate(mesh)
+
+    @property
+    def r(self) -> Any:
+        """Radial coordinate r = x[0]."""
+        return self.x[0]
+
+    def weight(self) -> Any:
+        return 2.0 * math.pi * self.x[0]
+
+    def strain(self, u: Any) -> Any:
+        g = ufl.grad(u)
+        e_rz = 0.5 * (g[0, 1] + g[1, 0])
+        return ufl.as_tensor(
+            [[g[0, 0], e_rz, 0.0], [e_rz, g[1, 1], 0.0], [0.0, 0.0, u[0] / self.x[0]]]
+        )
+
+    def divergence(self, u: Any) -> Any:
+        """Volumetric strain tr ε = ∂u_r/∂r + ∂u_z/∂z + u_r/r."""
+        return ufl.tr(self.strain(u))
+
+    @staticmethod
+    def to_vector(t: Any) -> Any:
+        return ufl.as_vector([t[0, 0], t[1, 1], t[2, 2], t[0, 1]])
+
+    @staticmethod
+    def to_tensor(v: Any) -> Any:
+        return ufl.as_tensor([[v[0], v[3], 0.0], [v[3], v[1], 0.0], [0.0, 0.0, v[2]]])
+
+
+def elastic_stress(eps: Any, modulus: Any, nu: Any) -> Any:
+    """Isotropic stress D(modulus, ν) : ε, with ``modulus`` playing the part of Young's modulus.
+
+    Every Maxwell branch of the package shares one Poisson ratio, so each branch's
+    stiffness is this operator scaled by its own modulus (thesis eq. 36/69).
+    """
+    two_g = modulus / (1.0 + nu)
+    lam = modulus * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
+    return two_g * eps + lam * ufl.tr(eps) * ufl.Identity(3)
+
+
+def von_mises(sigma: Any) -> Any:
+    """Von Mises equivalent stress of a 3x3 stress tensor."""
+    s = sigma - ufl.tr(sigma) / 3.0 * ufl.Identity(3)
+    return ufl.sqrt(1.5 * ufl.inner(s, s))

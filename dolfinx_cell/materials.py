@@ -1,0 +1,229 @@
+"""Linear viscoelastic material laws in one generalized-Maxwell representation.
+
+Every law is an equilibrium spring of modulus ``mu_inf`` (≥ 0), N Maxwell branches
+(modulus µ_j, relaxation time τ_j) and an optional parallel dashpot ``eta_inf``. All
+parts share one Poisson ratio ν, as in the thesis (eq. 36/69): each part's stiffness is
+the isotropic operator D(1, ν) scaled by its modulus (or viscosity). The moduli are
+Young's-type moduli, so a uniaxial bar obeys the 1D model with the same numbers.
+
+The relaxation function is R(t) = µ∞ + Σ µ_j e^{-t/τ_j} + η∞ δ(t).
+
+Each parameter may be a number or a :class:`~dolfinx_cell.fields.Field` (varying in space
+or time). The constructors convert the classical models exactly; no "very large" or
+"very small" numbers stand in for limits, except in :func:`thesis_emulation`, which
+reproduces the thesis's own approach so that the two can be compared.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any, Union
+
+from .fields import Field, as_field
+
+__all__ = [
+    "Branch",
+    "GeneralizedMaxwell",
+    "Param",
+    "burgers",
+    "elastic",
+    "fluid3",
+    "kelvin_voigt",
+    "prony",
+    "sls",
+    "thesis_emulation",
+]
+
+#: A material parameter: a positive number or a field of space and time.
+Param = Union[float, Field]
+
+
+def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
+    if isinstance(value, numbers.Real):
+        ok = value >= 0 if allow_zero else value > 0
+        if not ok or not math.isfinite(value):
+            bound = ">= 0" if allow_zero else "> 0"
+            raise ValueError(f"{name} must be finite and {bound}, got {name}={value}")
+    elif not isinstance(value, Field):
+        raise TypeError(f"{name} must be a number or a Field, got {type(value).__name__}")
+
+
+def _check_nu(nu: Any) -> None:
+    if not isinstance(nu, numbers.Real) or not -1.0 < nu < 0.5:
+        raise ValueError(f"nu must lie in (-1, 0.5), got nu={nu}")
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One Maxwell branch: a spring µ in series with a dashpot η = µ τ."""
+
+    modulus: Param  # spring modulus µ_j (Young's-type)
+    tau: Param  # relaxation time τ_j = η_j / µ_j
+
+    def validate(self, index: int) -> None:
+        _check_positive(f"branches[{index}].modulus", self.modulus)
+        _check_positive(f"branches[{index}].tau", self.tau)
+
+
+@dataclass(frozen=True)
+class GeneralizedMaxwell:
+    """µ∞ spring ∥ N Maxwell branches ∥ η∞ dashpot, all with Poisson ratio ν."""
+
+    nu: float  # Poisson ratio shared by every part
+    mu_inf: Param = 0.0  # equilibrium (long-time) modulus; 0 for a fluid
+    branches: tuple[Branch, ...] = ()  # Maxwell branches
+    eta_inf: Param = 0.0  # parallel dashpot viscosity (Kelvin–Voigt part); 0 for none
+    name: str = "generalized-maxwell"  # label for output
+    extra: dict = field(default_factory=dict, compare=False)  # the model's physical parameters
+
+    def __post_init__(self) -> None:
+        _check_nu(self.nu)
+        _check_positive("mu_inf", self.mu_inf, allow_zero=True)
+        _check_positive("eta_inf", self.eta_inf, allow_zero=True)
+        for i, b in enumerate(self.branches):
+            b.validate(i)
+        if _is_zero(self.mu_inf) and not self.branches and _is_zero(self.eta_inf):
+            raise ValueError("the material has no stiffness: mu_inf, branches and eta_inf are all 0")
+
+    @property
+    def has_history(self) -> bool:
+        """Whether internal stress variables are needed (any Maxwell branch)."""
+        return bool(self.branches)
+
+    @property
+    def has_dashpot(self) -> bool:
+        """Whether a parallel dashpot is present."""
+        return not _is_zero(self.eta_inf)
+
+    @property
+    def is_elastic(self) -> bool:
+        """True when the response does not depend on time."""
+        return not self.has_history and not self.has_dashpot
+
+    @property
+    def is_fluid(self) -> bool:
+        """True when there is no equilibrium spring (unbounded creep)."""
+        return _is_zero(self.mu_inf)
+
+    def parameters(self) -> dict[str, Param]:
+        """All parameters by name: ``mu_inf``, ``eta_inf``, ``mu_<j>``, ``tau_<j>``."""
+        out: dict[str, Param] = {"mu_inf": self.mu_inf, "eta_inf": self.eta_inf}
+        for j, b in enumerate(self.branches):
+            out[f"mu_{j}"] = b.modulus
+            out[f"tau_{j}"] = b.tau
+        return out
+
+    @property
+    def time_dependent(self) -> bool:
+        """Whether any parameter changes in time (remodeling)."""
+        return any(as_field(p).time_dependent for p in self.parameters().values())
+
+    def instantaneous_modulus(self) -> float:
+        """µ∞ + Σ µ_j for constant parameters (the glassy modulus; inf with a dashpot)."""
+        if self.has_dashpot:
+            return math.inf
+        return float(self.mu_inf) + sum(float(b.modulus) for b in self.branches)  # type: ignore[arg-type]
+
+
+def _is_zero(p: Param) -> bool:
+    return isinstance(p, numbers.Real) and p == 0
+
+
+def elastic(E: Param, nu: float) -> GeneralizedMaxwell:
+    """Linear elastic solid of Young's modulus ``E``."""
+    _check_positive("E", E)
+    return GeneralizedMaxwell(nu=nu, mu_inf=E, name="elastic", extra={"E": E})
+
+
+def sls(mu0: Param, mu1: Param, eta1: Param, nu: float) -> GeneralizedMaxwell:
+    """Standard linear solid: spring µ0 ∥ (spring µ1 – dashpot η1) (thesis sect. 3.2.5)."""
+    for k, v in (("mu0", mu0), ("mu1", mu1), ("eta1", eta1)):
+        _check_positive(k, v)
+    return GeneralizedMaxwell(
+        nu=nu, mu_inf=mu0, branches=(Branch(mu1, eta1 / mu1),),
+        name="sls", extra={"mu0": mu0, "mu1": mu1, "eta1": eta1},
+    )
+
+
+def kelvin_voigt(E: Param, eta: Param, nu: float) -> GeneralizedMaxwell:
+    """Kelvin–Voigt solid σ = E ε + η ε̇ (thesis eq. 61), exactly: no Maxwell branch."""
+    _check_positive("E", E)
+    _check_positive("eta", eta)
+    return GeneralizedMaxwell(nu=nu, mu_inf=E, eta_inf=eta, name="kv", extra={"E": E, "eta": eta})
+
+
+def fluid3(k: Param, eta1: Param, eta2: Param, nu: float) -> GeneralizedMaxwell:
+    """Three-parameter fluid: dashpot η1 in series with Kelvin–Voigt (k, η2) (eq. 57).
+
+    Exact conversion (verified in tests against the closed-form creep): a dashpot
+    η∞ = η1 η2 / (η1 + η2) in parallel with one Maxwell branch of modulus
+    µ_M = η1² k / (η1 + η2)² and time τ_M = (η1 + η2) / k, with no equilibrium spring.
+    """
+    for name, v in (("k", k), ("eta1", eta1), ("eta2", eta2)):
+        _check_positive(name, v)
+    s = eta1 + eta2  # numbers stay numbers; Field arithmetic stays lazy
+    return GeneralizedMaxwell(
+        nu=nu, mu_inf=0.0, eta_inf=eta1 * eta2 / s,
+        branches=(Branch(eta1 * eta1 * k / (s * s), s / k),),
+        name="3pf", extra={"k": k, "eta1": eta1, "eta2": eta2},
+    )
+
+
+def burgers(E1: float, eta1: float, E2: float, eta2: float, nu: float) -> GeneralizedMaxwell:
+    """Burgers fluid: Maxwell (E1, η1) in series with Kelvin–Voigt (E2, η2), constant parameters.
+
+    Reduced exactly to two Maxwell branches and no equilibrium spring by
+    :func:`~dolfinx_cell.series.in_series`.
+    """
+    from .series import in_series
+
+    for name, v in (("E1", E1), ("eta1", eta1), ("E2", E2), ("eta2", eta2)):
+        _check_positive(name, v)
+    maxwell = GeneralizedMaxwell(nu=nu, branches=(Branch(E1, eta1 / E1),), name="maxwell")
+    out = in_series(maxwell, kelvin_voigt(E2, eta2, nu))
+    return GeneralizedMaxwell(
+        nu=nu, mu_inf=out.mu_inf, branches=out.branches, eta_inf=out.eta_inf, name="burgers",
+        extra={"E1": E1, "eta1": eta1, "E2": E2, "eta2": eta2},
+    )
+
+
+def prony(
+    mu_inf: Param, terms: list[tuple[Param, Param]], nu: float, eta_inf: Param = 0.0
+) -> GeneralizedMaxwell:
+    """General Prony series R(t) = µ∞ + Σ µ_j e^{-t/τ_j} (+ η∞ δ(t)); ``terms`` = [(µ_j, τ_j)]."""
+    return GeneralizedMaxwell(
+        nu=nu, mu_inf=mu_inf, branches=tuple(Branch(m, t) for m, t in terms), eta_inf=eta_inf,
+        name="prony",
+    )
+
+
+def thesis_emulation(model: str, nu: float, big: float, **p: float) -> GeneralizedMaxwell:
+    """The thesis's emulation of KV and 3pF by SLS limits (Fig. 3.13/3.16), for comparison.
+
+    ``kv`` (E, eta): an SLS with µ0 = E and a stiff branch µ1 = ``big`` whose dashpot is η,
+    i.e. τ = η / big. As big → ∞ the branch becomes the dashpot η.
+
+    ``3pf`` (k, eta1, eta2): two SLS in series — (µ→0 spring ∥ (big spring – η1)) and
+    (k ∥ (big spring – η2)) — reduced exactly to one generalized-Maxwell law by
+    partial fractions of the series compliance. As big → ∞ this tends to :func:`fluid3`.
+
+    Args:
+        big: the large modulus that stands in for an infinitely stiff spring.
+    """
+    _check_positive("big", big)
+    if model == "kv":
+        return GeneralizedMaxwell(
+            nu=nu, mu_inf=p["E"], branches=(Branch(big, p["eta"] / big),), name="kv-emulated"
+        )
+    if model == "3pf":
+        from .series import in_series
+
+        small = p.get("small", 1.0 / big)  # the spring that stands in for "no spring"
+        out = in_series(sls(small, big, p["eta1"], nu), sls(p["k"], big, p["eta2"], nu))
+        return GeneralizedMaxwell(
+            nu=nu, mu_inf=out.mu_inf, branches=out.branches, eta_inf=out.eta_inf,
+            name="3pf-emulated",
+        )
+    raise ValueError(f"thesis_emulation: model must be 'kv' or '3pf', got model={model!r}")

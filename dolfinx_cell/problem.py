@@ -1,0 +1,221 @@
+"""The quasistatic axisymmetric balance and its time loop.
+
+One step from t_n to t_{n+1} = t_n + Δt solves, for the displacement u^{n+1},
+
+    ∫ ε(v) : σ^{n+1} 2πr dx = ∫ t^{n+1} · v 2πr ds,
+
+with the generalized-Maxwell stress (see :mod:`dolfinx_cell.history`)
+
+    σ^{n+1} = D(E_eff) ε^{n+1} + Σ_j e^{-Δt/τ_j} h_j^n − D(E_rate) ε^n,
+    E_eff  = µ∞ + Σ_j g_j µ_j + η∞/Δt,     E_rate = Σ_j g_j µ_j + η∞/Δt.
+
+The step matrix depends only on E_eff, so it is assembled and factorized again only
+when Δt or a parameter changes. A loop is a plain ``step()`` / ``run()`` pair: update
+loads and parameters, solve, update the history, record.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+import meshes
+
+from . import compat
+from .fields import FieldContext, TimeFunction
+from .history import MaxwellHistory
+from .kinematics import AxisymmetricSmallStrain, elastic_stress
+from .scene import Scene
+from .solvers import Counters, LinearSolver
+from .spaces import QuadratureRule
+
+__all__ = ["Simulation", "StepRecord"]
+
+
+class StepRecord(dict):
+    """What one step produced: time, observables, timings (a plain dict)."""
+
+
+class Simulation:
+    """Builds the discrete problem of a :class:`~dolfinx_cell.scene.Scene` and marches it.
+
+    Args:
+        scene: the experiment description (validated here, before any mesh is built).
+        comm: MPI communicator.
+        body: a prebuilt :class:`meshes.TaggedMesh` to reuse (else built from the scene).
+    """
+
+    def __init__(self, scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
+        scene.validate()
+        if scene.obstacles:
+            raise ValueError(f"scene {scene.name!r}: contact is not available in this solver")
+        if scene.density > 0:
+            raise ValueError(f"scene {scene.name!r}: inertia needs the Newmark solver")
+        self.scene = scene
+        self.comm = comm
+        self.counters = Counters()
+        t0 = _time.perf_counter()
+        g = scene.geometry
+        self.body = body if body is not None else meshes.build(g.kind, comm, g.mesh, **g.size)
+        self.timings: dict[str, float] = {"mesh": _time.perf_counter() - t0}
+        self.mesh = self.body.mesh
+        self._build()
+
+    # ------------------------------------------------------------------ building
+    def _build(self) -> None:
+        sc, msh = self.scene, self.mesh
+        disc = sc.discretization
+        self.kin = AxisymmetricSmallStrain(msh)
+        self.rule = QuadratureRule(msh, disc.qdeg)
+        self.dx = self.rule.measure()
+        self.ds = ufl.Measure("ds", domain=msh, subdomain_data=self.body.facet_tags,
+                              metadata={"quadrature_degree": disc.load_qdeg})
+        self.V = compat.create_vector_space(msh, "Lagrange", disc.degree)
+        self.u = fem.Function(self.V, name="displacement")
+        self.ctx = FieldContext(msh, self.body.cell_tags, self.body.regions)
+        self.t = 0.0
+        self._after_jump = False
+        self.history = MaxwellHistory(sc.material, self.rule, self.ctx, self.kin)
+        self.u_old = fem.Function(self.V, name="u_old") if self.history.needs_previous else None
+        self._build_bcs()
+        self._build_forms()
+
+    def _facets(self, name: str) -> np.ndarray:
+        tags = self.body.facets
+        if name not in tags:
+            raise ValueError(f"unknown boundary {name!r}; the mesh has {sorted(tags)}")
+        return self.body.facet_tags.find(tags[name])
+
+    def _build_bcs(self) -> None:
+        fdim = self.mesh.topology.dim - 1
+        self.bcs = []
+        for c in self.scene.constraints:
+            facets = self._facets(c.boundary)
+            dofs = fem.locate_dofs_topological(self.V.sub(c.component), fdim, facets)
+            self.bcs.append(fem.dirichletbc(PETSc.ScalarType(0), dofs, self.V.sub(c.component)))
+
+    def _build_forms(self) -> None:
+        sc, kin = self.scene, self.kin
+        u, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
+        w = kin.weight()
+        nu = sc.material.nu
+        eps_v = kin.strain(v)
+        a = ufl.inner(elastic_stress(kin.strain(u), self.history.E_eff, nu), eps_v) * w * self.dx
+        x, n = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
+        self._load_constants: list[tuple[Any, TimeFunction]] = []
+        L = 0
+        for load in sc.loads:
+            c = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+            self._load_constants.append((c, load.history))
+            tr = load.traction(x, n)
+            for b in load.boundaries:
+                self._facets(b)  # validates the name
+                L = L + c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
+        if self.history.has_rhs:
+            L = L - ufl.inner(self.history.rhs_stress(self.u_old), eps_v) * w * self.dx
+        if isinstance(L, int):
+            L = ufl.inner(ufl.as_vector([0.0, 0.0]), v) * w * self.dx
+        self.solver = LinearSolver(a, L, self.bcs, self.u, self.counters, prefix=f"{sc.name}_")
+
+    # ------------------------------------------------------------------ stepping
+    def _set_loads(self, t: float, after_jump: bool) -> None:
+        for c, h in self._load_constants:
+            c.value = h(t) if after_jump or t not in h.jumps else h.left(t)
+
+    def histories(self) -> list[TimeFunction]:
+        """Every time history of the scene (loads and parameters)."""
+        return [ld.history for ld in self.scene.loads] + self.history.histories()
+
+    def solve_static(self) -> None:
+        """One solve at t = 0 with the loads' values after any jump at 0 (elastic scenes)."""
+        self._set_loads(0.0, True)
+        self.history.prepare(0.0, 0.0, 0.0)
+        if self.history.matrix_changed:
+            self.solver.mark_matrix_changed()
+        self.solver.solve()
+
+    def step(self, t_new: float, after_jump: bool = False) -> None:
+        """Advance from the current time to ``t_new`` (Δt = 0 allowed at a load jump)."""
+        dt = t_new - self.t
+        if dt < 0:
+            raise ValueError(f"step: time must not decrease, from t={self.t} to t={t_new}")
+        self._set_loads(t_new, after_jump)
+        if dt == 0.0 and self.scene.material.has_dashpot:
+            # A dashpot is rigid for an instant: the deformation cannot change.
+            self.counters.skipped_steps += 1
+        else:
+            self.history.prepare(self.t, t_new, dt)
+            if self.history.matrix_changed:
+                self.solver.mark_matrix_changed()
+            self._solve_step(t_new, dt)
+            self.history.update(self.u, self.u_old)
+            self.counters.history_updates += int(self.scene.material.has_history)
+            if self.u_old is not None:
+                self.u_old.x.array[:] = self.u.x.array
+        self.t = t_new
+        self._after_jump = after_jump
+
+    def _solve_step(self, t_new: float, dt: float) -> None:
+        """Solve the step's balance into ``self.u`` (contact solvers override this)."""
+        self.solver.solve()
+
+    def run(self, callback: Callable[[Simulation], None] | None = None) -> list[float]:
+        """March the scene's time grid; call ``callback(self)`` after the start and each step.
+
+        Returns:
+            The times visited, the initial one included.
+        """
+        if self.scene.time is None:
+            self.solve_static()
+            if callback is not None:
+                callback(self)
+            return [0.0]
+        instants = self.scene.time.instants(self.histories())
+        visited = [instants[0][0]]
+        self.t = instants[0][0]
+        if callback is not None:
+            callback(self)
+        progress = self.scene.outputs.progress and self.comm.rank == 0
+        t_start = _time.perf_counter()
+        for i, (t, jump) in enumerate(instants[1:], start=1):
+            self.step(t, jump)
+            visited.append(t)
+            if callback is not None:
+                callback(self)
+            if progress and (i % max(1, len(instants) // 20) == 0 or i == len(instants) - 1):
+                el = _time.perf_counter() - t_start
+                print(f"[{self.scene.name}] step {i}/{len(instants) - 1} t={t:.4g} "
+                      f"({el:.1f} s)", flush=True)
+        return visited
+
+    # ------------------------------------------------------------------ queries
+    def num_dofs(self) -> int:
+        """Global number of displacement dofs."""
+        im = self.V.dofmap.index_map
+        return int(im.size_global * self.V.dofmap.index_map_bs)
+
+    def point_values(self, points: np.ndarray) -> np.ndarray:
+        """Displacement at physical (r, z) points, identical on every rank."""
+        return compat.eval_points(self.u, np.asarray(points, dtype=float))
+
+    def stress(self) -> Any:
+        """UFL expression of the total stress tensor at the current state (elastic part
+        plus internal variables; the dashpot's instantaneous stress is not included)."""
+        return self.history.total_stress(self.u)
+
+    def boundary_integral(self, expr: Any, boundary: str) -> float:
+        """∫ expr 2πr ds over a named boundary, summed over ranks."""
+        form = fem.form(expr * self.kin.weight() * self.ds(self.body.facets[boundary]))
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def locate(self, boundary: str) -> np.ndarray:
+        """Facet indices of a named boundary (local)."""
+        return self._facets(boundary)
+

@@ -1,0 +1,155 @@
+"""A scene: the typed description of one experiment.
+
+A :class:`Scene` says what the body is (geometry and mesh), what it is made of
+(material), what acts on it (loads and their time histories), what holds it
+(constraints and obstacles), when to look (time grid) and what to record (outputs).
+The solver builds only what the scene asks for: no internal variables without Maxwell
+branches, no mass matrix without a density, no contact without an obstacle.
+
+Units: a scene is either ``"nondimensional"`` or ``"physical"``. Physical scenes use
+µm for lengths, s for times and Pa for stresses and moduli (so viscosities are in
+Pa·s); nothing in the solver depends on the choice, which only labels the output.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from meshes import MeshSpec
+
+from .fields import TimeFunction
+from .loads import NormalTraction, Symmetry, Traction
+from .materials import GeneralizedMaxwell
+
+__all__ = ["Discretization", "Geometry", "Outputs", "Scene", "TimeGrid"]
+
+UNITS = ("nondimensional", "physical")
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The body's shape and mesh settings."""
+
+    kind: str  # quarter_disk | half_disk | rectangle
+    size: dict = field(default_factory=dict)  # radius=..., or width=..., height=...
+    mesh: MeshSpec = MeshSpec()  # mesh size, surface refinement, order, interfaces
+
+    @property
+    def characteristic_size(self) -> float:
+        if "radius" in self.size:
+            return float(self.size["radius"])
+        return float(min(self.size.get("width", 1.0), self.size.get("height", 1.0)))
+
+
+@dataclass(frozen=True)
+class Discretization:
+    """Finite-element choices."""
+
+    degree: int = 2  # Lagrange degree of the displacement
+    quadrature_degree: int | None = None  # degree of dx and of the quadrature fields (None: 2p)
+    formulation: str = "displacement"  # displacement | mixed (u–p, for ν → 0.5)
+
+    load_quadrature_degree: int | None = None  # degree of ds for loads (None: 2p + 8)
+
+    @property
+    def load_qdeg(self) -> int:
+        q = self.load_quadrature_degree
+        return q if q is not None else 2 * self.degree + 8
+
+    @property
+    def qdeg(self) -> int:
+        return self.quadrature_degree if self.quadrature_degree is not None else 2 * self.degree
+
+    def validate(self) -> None:
+        if not isinstance(self.degree, int) or self.degree < 1:
+            raise ValueError(f"degree must be an integer >= 1, got degree={self.degree}")
+        if self.formulation not in ("displacement", "mixed"):
+            raise ValueError(
+                f"formulation must be 'displacement' or 'mixed', got {self.formulation!r}"
+            )
+        if self.formulation == "mixed" and self.degree < 2:
+            raise ValueError("formulation='mixed' needs degree >= 2 (Taylor–Hood)")
+        if self.qdeg < 1:
+            raise ValueError(f"quadrature_degree must be >= 1, got {self.qdeg}")
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    """Uniform steps of ``dt`` up to ``t_end``, plus every breakpoint of the histories.
+
+    Steps land exactly on the kinks and jumps of the load and parameter histories; at a
+    jump the grid takes a zero-length step, so that the instantaneous response is exact.
+    """
+
+    t_end: float  # final time
+    dt: float  # nominal step
+
+    def validate(self) -> None:
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt must be > 0, got dt={self.dt}")
+        if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
+            raise ValueError(f"t_end must be >= dt={self.dt}, got t_end={self.t_end}")
+
+    def instants(self, histories: list[TimeFunction]) -> list[tuple[float, bool]]:
+        """(time, after_jump) pairs from t = 0, in order, the first being the initial state."""
+        n = max(1, int(round(self.t_end / self.dt)))
+        tol = 1e-9 * self.dt
+        bps = {t for h in histories for t in h.breakpoints if 0.0 <= t <= self.t_end}
+        jumps = {t for h in histories for t in h.jumps if 0.0 <= t <= self.t_end}
+        # the uniform grid, minus points within round-off of a breakpoint (kept exact)
+        uniform = [min(i * self.dt, self.t_end) for i in range(n + 1)] + [self.t_end]
+        times = sorted({t for t in uniform if all(abs(t - b) > tol for b in bps)} | bps)
+        out: list[tuple[float, bool]] = []
+        for t in times:
+            out.append((t, False))
+            if t in jumps:
+                out.append((t, True))
+        return out
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """What to record."""
+
+    folder: str | None = None  # where files go (None: write nothing)
+    xdmf_times: tuple[float, ...] | None = None  # times to write fields (None: every step)
+    xdmf: bool = True  # write XDMF fields (displacement, von Mises, material)
+    progress: bool = False  # print progress on rank 0
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A complete experiment description."""
+
+    name: str  # scene name, used in output
+    geometry: Geometry  # body and mesh
+    material: GeneralizedMaxwell  # constitutive law (parameters may be fields)
+    loads: tuple[NormalTraction | Traction, ...] = ()  # surface loads
+    constraints: tuple[Symmetry, ...] = ()  # zero-displacement symmetry conditions
+    obstacles: tuple[Any, ...] = ()  # rigid walls (contact); empty = no contact
+    time: TimeGrid | None = None  # None = a single static solve at t = 0
+    density: float = 0.0  # mass density; 0 = quasistatic, no mass matrix
+    discretization: Discretization = Discretization()  # element choices
+    outputs: Outputs = Outputs()  # what to record
+    units: str = "nondimensional"  # nondimensional | physical (µm, s, Pa)
+
+    def validate(self) -> None:
+        """Check everything that can be checked before a mesh is built.
+
+        Raises:
+            ValueError: naming the offending field and its value.
+        """
+        if self.units not in UNITS:
+            raise ValueError(f"units must be one of {UNITS}, got units={self.units!r}")
+        self.geometry.mesh.validate(self.geometry.characteristic_size)
+        self.discretization.validate()
+        if self.time is not None:
+            self.time.validate()
+        if not (math.isfinite(self.density) and self.density >= 0):
+            raise ValueError(f"density must be >= 0, got density={self.density}")
+        if self.time is None and not self.material.is_elastic:
+            raise ValueError(f"scene {self.name!r}: a viscoelastic material needs a time grid")
+        if self.density > 0 and self.time is None:
+            raise ValueError("a scene with density (inertia) needs a time grid")

@@ -1,0 +1,122 @@
+"""PETSc linear solves that factorize only when the matrix changed.
+
+:class:`LinearSolver` keeps one assembled matrix and one direct factorization (MUMPS
+where the PETSc build has it, PETSc's own LU otherwise). ``solve`` re-assembles and
+re-factorizes only after :meth:`LinearSolver.mark_matrix_changed`; otherwise each solve
+is one right-hand-side assembly and one back-substitution. :class:`Counters` records
+what was done, so tests can assert that a scene did only the work it needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from dolfinx import fem
+from dolfinx.fem import petsc as fem_petsc
+from petsc4py import PETSc
+
+from . import compat
+
+__all__ = ["Counters", "LinearSolver", "SolverError", "lu_solver_type"]
+
+
+class SolverError(RuntimeError):
+    """A linear or nonlinear solve did not converge."""
+
+
+@dataclass
+class Counters:
+    """What a simulation has done so far (per rank; identical on every rank)."""
+
+    matrix_assemblies: int = 0  # assemblies of the step matrix
+    factorizations: int = 0  # LU factorizations
+    rhs_assemblies: int = 0  # right-hand-side assemblies
+    solves: int = 0  # back-substitutions
+    history_updates: int = 0  # internal-variable updates
+    mass_assemblies: int = 0  # mass-matrix assemblies (inertia only)
+    skipped_steps: int = 0  # zero-length steps where a dashpot locks the body
+
+    def as_dict(self) -> dict[str, int]:
+        return asdict(self)
+
+
+def lu_solver_type() -> str:
+    """The direct solver package used: "mumps" if available, else "petsc"."""
+    has = getattr(PETSc.Sys, "hasExternalPackage", None)
+    if has is not None and has("mumps"):
+        return "mumps"
+    return "petsc"
+
+
+class LinearSolver:
+    """Assemble ``a`` once, factorize once, and solve for many right-hand sides."""
+
+    def __init__(self, a: Any, L: Any, bcs: list, u: Any, counters: Counters, prefix: str):
+        self.a = fem.form(a)
+        self.L = fem.form(L)
+        self.bcs = bcs
+        self.u = u
+        self.counters = counters
+        self.A = fem_petsc.create_matrix(self.a)
+        self.b = fem_petsc.create_vector(self.L)
+        self.ksp = PETSc.KSP().create(u.function_space.mesh.comm)
+        self.ksp.setOptionsPrefix(prefix)
+        self.ksp.setOperators(self.A)
+        self.ksp.setType("preonly")
+        pc = self.ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType(lu_solver_type())
+        self.ksp.setFromOptions()
+        self._matrix_current = False
+
+    def mark_matrix_changed(self) -> None:
+        """The bilinear form's coefficients changed: re-assemble and re-factorize next solve."""
+        self._matrix_current = False
+
+    def assemble_matrix(self) -> None:
+        """Assemble the matrix now (the next solve factorizes it)."""
+        self.A.zeroEntries()
+        fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
+        self.A.assemble()
+        self.counters.matrix_assemblies += 1
+        self.ksp.setOperators(self.A)
+        self._matrix_current = True
+        self._needs_factor = True
+
+    def assemble_rhs(self) -> Any:
+        """Assemble the right-hand side with lifting and boundary values."""
+        with self.b.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(self.b, self.L)
+        fem_petsc.apply_lifting(self.b, [self.a], bcs=[self.bcs])
+        self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self.b, self.bcs)
+        self.counters.rhs_assemblies += 1
+        return self.b
+
+    def back_substitute(self) -> None:
+        """Solve with the current factorization and right-hand side into ``u``."""
+        if getattr(self, "_needs_factor", False):
+            self.counters.factorizations += 1
+            self._needs_factor = False
+        x = compat.petsc_vec(self.u)
+        self.ksp.solve(self.b, x)
+        reason = self.ksp.getConvergedReason()
+        if reason <= 0:
+            raise SolverError(f"linear solve failed: KSP converged reason {reason}")
+        self.u.x.scatter_forward()
+        self.counters.solves += 1
+
+    def solve(self) -> None:
+        """Assemble what is stale, then solve ``a(u, v) = L(v)`` into ``u``."""
+        if not self._matrix_current:
+            self.assemble_matrix()
+        self.assemble_rhs()
+        self.back_substitute()
+
+    def destroy(self) -> None:
+        """Free the PETSc objects."""
+        self.ksp.destroy()
+        self.A.destroy()
+        self.b.destroy()
