@@ -4,6 +4,7 @@
 #
 #   bash .ci/chroot.sh setup          # create or refresh the cached chroot
 #   bash .ci/chroot.sh run CMD...     # run CMD inside it, in /src
+#   bash .ci/chroot.sh umount         # release its mounts
 #
 # The mirror is read from this machine's own apt sources; no host is written here.
 set -euo pipefail
@@ -46,7 +47,9 @@ mounts() {
   mountpoint -q "$root/dev" || { mount --rbind /dev "$root/dev"; mount --make-rslave "$root/dev"; }
   mountpoint -q "$root/sys" || { mount --rbind /sys "$root/sys"; mount --make-rslave "$root/sys"; }
   mkdir -p "$root/dev/shm"; mountpoint -q "$root/dev/shm" || mount -t tmpfs shm "$root/dev/shm"
-  mkdir -p "$root/src"; mountpoint -q "$root/src" || mount --bind "$here" "$root/src"
+  # always rebind /src, so that it shows this checkout and not an earlier one
+  mkdir -p "$root/src"; mountpoint -q "$root/src" && umount -l "$root/src"
+  mount --bind "$here" "$root/src"
 }
 
 umounts() {
@@ -77,12 +80,14 @@ setup() {
 case "${1:-}" in
   setup) setup ;;
   run)
-    shift; setup; mounts; trap umounts EXIT
+    shift
+    exec 9>"$cache/.lock-$other"; flock 9; setup; mounts; flock -u 9
     chroot "$root" /usr/bin/env -i PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
       HOME=/root LANG=C.UTF-8 CI="${CI:-}" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
       OMPI_MCA_plm=isolated OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 \
       DOLFINX_CELL_VENV=/root/venv-dolfinx-cell \
       bash -c 'cd /src && "$@"' bash "$@"
     ;;
-  *) echo "usage: chroot.sh setup | run CMD..." >&2; exit 2 ;;
+  umount) umounts ;;
+  *) echo "usage: chroot.sh setup | run CMD... | umount" >&2; exit 2 ;;
 esac

@@ -15,25 +15,17 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
+from functools import reduce
+from operator import mul
 
 import numpy as np
 import pytest
 from numpy.polynomial import legendre as npleg
 from scipy.integrate import solve_ivp
 
-from dolfinx_cell.analytic import (
-    CreepCompliance,
-    PronyParameters,
-    SphereSolution,
-    cos_power_legendre,
-    creep_compliance,
-    fluid3_as_prony,
-    fluid3_creep,
-    kv_as_prony,
-    kv_creep,
-    prony_creep,
-    sls_as_prony,
-    sls_creep,
+from dolfinx_cell.analytic import (  # noqa: I001
+    CreepCompliance, PronyParameters, SphereSolution, cos_power_legendre, creep_compliance,
+    fluid3_as_prony, fluid3_creep, kv_as_prony, kv_creep, prony_creep, sls_as_prony, sls_creep,
     sphere_solution,
 )
 
@@ -43,8 +35,6 @@ NUS = (0.3, 0.49, 0.499)
 
 
 # ----------------------------------------------------------------------------- Legendre
-
-
 @pytest.mark.parametrize("n", [0, 2, 4, 6, 12, 24, 40])
 def test_legendre_coefficients_exact(n: int) -> None:
     coeffs = cos_power_legendre(n)
@@ -69,8 +59,6 @@ def test_legendre_worked_cases() -> None:
 
 
 # ----------------------------------------------------------------------------- n = 2
-
-
 def _n2_closed_form(nu: float, s: float, r0: float, r: np.ndarray, phi: np.ndarray):
     """Appendix 1, case 1 (eq. A.5, A.13-A.18), with s = sigma0/G."""
     a0 = -s / (12 * (1 + nu))  # A.5 (times r0**0)
@@ -85,19 +73,10 @@ def _n2_closed_form(nu: float, s: float, r0: float, r: np.ndarray, phi: np.ndarr
     u_phi = r0 * (a2 * (7 - 4 * nu) * rho**3 + b2 * rho) * dp2
     # A.18 (surface): w/r0 = s/(2(1+nu)) [(1-2nu)/3 + (4nu-7)(1+nu)/(3(5nu+7))
     #                                    + (7-4nu)(1+nu)/(5nu+7) cos^2 phi]
-    w_surface = (
-        s
-        / (2 * (1 + nu))
-        * (
-            (1 - 2 * nu) / 3
-            + (4 * nu - 7) * (1 + nu) / (3 * (5 * nu + 7))
-            + (7 - 4 * nu) * (1 + nu) / (5 * nu + 7) * c**2
-        )
-    )
+    w_surface = s / (2 * (1 + nu)) * ((1 - 2 * nu) / 3 + (4 * nu - 7) * (1 + nu) / (
+        3 * (5 * nu + 7)) + (7 - 4 * nu) * (1 + nu) / (5 * nu + 7) * c**2)
     # A.17 form, as an internal consistency check of the reconstruction.
-    w_a17 = s * (1 - 2 * nu) / (6 * (1 + nu)) + s / 6 * (7 - 4 * nu) / (5 * nu + 7) * (
-        3 * c**2 - 1
-    )
+    w_a17 = s * (1 - 2 * nu) / (6 * (1 + nu)) + s / 6 * (7 - 4 * nu) / (5 * nu + 7) * (3 * c**2 - 1)
     np.testing.assert_allclose(w_surface, w_a17, rtol=RT, atol=RT * abs(s))
     return (a0, a2, b2), u_r, u_phi, w_surface
 
@@ -121,7 +100,6 @@ def test_n2_matches_appendix_closed_form(nu: float, G: float, sigma0: float, r0:
 
 
 # ----------------------------------------------------------------------------- Table 4.5
-
 TABLE_4_5 = {2: (0.0244, -0.0117), 4: (0.0245, -0.0087), 6: (0.0231, -0.0068)}
 S_TABLE = 0.1355  # sigma0/G, quoted to 4 decimals
 HALF_UNIT = 0.5e-4  # half a unit in the 4th decimal place
@@ -161,8 +139,6 @@ def test_table_4_5_single_load_level() -> None:
 
 
 # ----------------------------------------------------------------------------- surface
-
-
 @pytest.mark.parametrize("n", [0, 2, 4, 6, 12, 24])
 @pytest.mark.parametrize("nu", NUS)
 def test_surface_traction(n: int, nu: float) -> None:
@@ -208,8 +184,6 @@ def test_n0_hydrostatic(nu: float) -> None:
 
 
 # ----------------------------------------------------------------------------- geometry
-
-
 @pytest.mark.parametrize("n", [2, 8])
 def test_cylindrical_components_and_scaling(n: int) -> None:
     sol = sphere_solution(n, 0.45, sigma0=0.7, G=3.0, r0=2.0)
@@ -237,32 +211,26 @@ def test_cylindrical_components_and_scaling(n: int) -> None:
 def _u_cartesian(sol: SphereSolution, pts: np.ndarray) -> np.ndarray:
     x, y, z = pts[..., 0], pts[..., 1], pts[..., 2]
     rho = np.hypot(x, y)
-    u_rho, u_z = sol.displacement_rz(rho, z)
-    safe = np.where(rho > 0, rho, 1.0)
+    (u_rho, u_z), safe = sol.displacement_rz(rho, z), np.where(rho > 0, rho, 1.0)
     return np.stack([u_rho * x / safe, u_rho * y / safe, u_z], axis=-1)
 
 
 def _navier_residual(sol: SphereSolution, pts: np.ndarray, h: float, nu: float):
     """FD residual of lap(u) + grad(div u)/(1-2nu), and max |u| (round-off scale)."""
-    steps = np.eye(3) * h
-    u = _u_cartesian(sol, pts)
+    e = np.eye(3) * h
+
+    def u(shift):
+        return _u_cartesian(sol, pts + shift)
+
     hess = np.empty(pts.shape[:-1] + (3, 3, 3))  # [..., component, i, j]
     for i in range(3):
-        for j in range(3):
-            if i == j:
-                f = _u_cartesian(sol, pts + steps[i]) - 2 * u + _u_cartesian(sol, pts - steps[i])
-                hess[..., :, i, i] = f / h**2
-            else:
-                f = (
-                    _u_cartesian(sol, pts + steps[i] + steps[j])
-                    - _u_cartesian(sol, pts + steps[i] - steps[j])
-                    - _u_cartesian(sol, pts - steps[i] + steps[j])
-                    + _u_cartesian(sol, pts - steps[i] - steps[j])
-                )
-                hess[..., :, i, j] = f / (4 * h**2)
+        hess[..., :, i, i] = (u(e[i]) - 2 * u(0.0) + u(-e[i])) / h**2
+        for j in range(i + 1, 3):
+            f = (u(e[i] + e[j]) - u(e[i] - e[j]) - u(e[j] - e[i]) + u(-e[i] - e[j])) / (4 * h**2)
+            hess[..., :, i, j] = hess[..., :, j, i] = f
     lap = np.einsum("...kii->...k", hess)
     grad_div = np.einsum("...jji->...i", hess)
-    return lap + grad_div / (1 - 2 * nu), np.max(np.abs(u))
+    return lap + grad_div / (1 - 2 * nu), np.max(np.abs(u(0.0)))
 
 
 @pytest.mark.parametrize("n", [2, 4, 6, 12])
@@ -276,9 +244,8 @@ def test_navier_equilibrium(n: int, nu: float) -> None:
     (cubic field) the stencils are exact and only round-off ~ eps |u| / h^2,
     amplified by 1/(1-2nu) and ~16 stencil terms, remains.
     """
-    sol = sphere_solution(n, nu, sigma0=1.0, G=1.0)
+    sol, h = sphere_solution(n, nu, sigma0=1.0, G=1.0), 0.02
     pts = np.random.default_rng(7).uniform(-0.5, 0.5, size=(25, 3))
-    h = 0.02
     r1, umax = _navier_residual(sol, pts, h, nu)
     r2, _ = _navier_residual(sol, pts, h / 2, nu)
     floor = 16 * EPS * umax / (h / 2) ** 2 / (1 - 2 * nu)
@@ -288,15 +255,10 @@ def test_navier_equilibrium(n: int, nu: float) -> None:
     rich = (4 * r2 - r1) / 3  # O(h^4) part
     assert np.max(np.abs(rich)) <= ((n + 1) * h) ** 2 * np.max(np.abs(r1)) + floor
     assert np.max(np.abs(r2)) / np.max(np.abs(r1)) == pytest.approx(0.25, abs=0.01)
-
-
-def test_navier_negative_control() -> None:
-    """The same residual with the wrong Poisson ratio does not vanish as h -> 0."""
-    sol = sphere_solution(4, 0.3)
-    pts = np.random.default_rng(7).uniform(-0.5, 0.5, size=(10, 3))
-    r1, _ = _navier_residual(sol, pts, 0.02, 0.35)
-    r2, _ = _navier_residual(sol, pts, 0.01, 0.35)
-    assert np.max(np.abs(r2)) / np.max(np.abs(r1)) > 0.9
+    # Negative control: with a wrong Poisson ratio the residual does not shrink.
+    w1, _ = _navier_residual(sol, pts, h, nu - 0.05)
+    w2, _ = _navier_residual(sol, pts, h / 2, nu - 0.05)
+    assert np.max(np.abs(w2)) / np.max(np.abs(w1)) > 0.9
 
 
 def _fd_stress(sol: SphereSolution, r: np.ndarray, phi: np.ndarray, h: float) -> np.ndarray:
@@ -313,10 +275,7 @@ def _fd_stress(sol: SphereSolution, r: np.ndarray, phi: np.ndarray, h: float) ->
     lam = 2 * sol.G * sol.nu / (1 - 2 * sol.nu)
     tr = e_r + e_phi + e_theta
     two_g = 2 * sol.G
-    return np.array(
-        [lam * tr + two_g * e_r, lam * tr + two_g * e_phi, lam * tr + two_g * e_theta,
-         two_g * e_rphi]
-    )
+    return np.array([lam * tr + two_g * e for e in (e_r, e_phi, e_theta)] + [two_g * e_rphi])
 
 
 @pytest.mark.parametrize("n", [2, 4, 6, 12, 24])
@@ -325,12 +284,9 @@ def test_stress_matches_fd_of_displacement(n: int, nu: float) -> None:
     """Closed-form stresses are the h -> 0 limit of FD stresses (error ratio 1/4)."""
     sol = sphere_solution(n, nu, sigma0=1.5, G=2.0, r0=3.0)
     rng = np.random.default_rng(3)
-    r = 3.0 * rng.uniform(0.2, 1.0, 40)
-    phi = rng.uniform(0.1, np.pi - 0.1, 40)
-    exact = np.array(sol.stress(r, phi))
-    h = 1e-3
-    e1 = _fd_stress(sol, r, phi, h) - exact
-    e2 = _fd_stress(sol, r, phi, h / 2) - exact
+    r, phi = 3.0 * rng.uniform(0.2, 1.0, 40), rng.uniform(0.1, np.pi - 0.1, 40)
+    exact, h = np.array(sol.stress(r, phi)), 1e-3
+    e1, e2 = (_fd_stress(sol, r, phi, step) - exact for step in (h, h / 2))
     assert np.max(np.abs(e2)) / np.max(np.abs(e1)) == pytest.approx(0.25, abs=0.01)
     # Richardson combination removes the h^2 term: residual O(h^4) + round-off.
     rich = (4 * e2 - e1) / 3
@@ -338,8 +294,6 @@ def test_stress_matches_fd_of_displacement(n: int, nu: float) -> None:
 
 
 # ----------------------------------------------------------------------------- validation
-
-
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -374,10 +328,10 @@ def test_sphere_dataclass_validation_and_moduli() -> None:
 
 
 # ----------------------------------------------------------------------------- creep
-
+# Literal creep compliances (NOTES.md, thesis eq. 57-67), zero for t < 0.
 def _j_sls(t, mu0, mu1, eta1):
-    tau = eta1 * (mu0 + mu1) / (mu0 * mu1)
-    return np.where(t >= 0, (1 - mu1 / (mu0 + mu1) * np.exp(-np.maximum(t, 0) / tau)) / mu0, 0.0)
+    tau, tp = eta1 * (mu0 + mu1) / (mu0 * mu1), np.maximum(t, 0)
+    return np.where(t >= 0, (1 - mu1 / (mu0 + mu1) * np.exp(-tp / tau)) / mu0, 0.0)
 
 
 def _j_kv(t, E, eta):
@@ -444,9 +398,8 @@ def test_creep_limits_and_unloading(case: str) -> None:
     at = func(t_off, sigma0, *p, t_off=t_off)
     # Only the instantaneous compliance can jump; 1e-14 of t_off of creep adds <= 1e-12.
     assert at - before == pytest.approx(-sigma0 * j0, rel=1e-9, abs=1e-12 * abs(at))
-    assert func(big, sigma0, *p, t_off=t_off) == pytest.approx(
-        sigma0 * residual, rel=1e-9, abs=RT * sigma0
-    )
+    late = func(big, sigma0, *p, t_off=t_off)
+    assert late == pytest.approx(sigma0 * residual, rel=1e-9, abs=RT * sigma0)
 
 
 def test_kv_recovery_eq_67_and_sls_time_constant() -> None:
@@ -491,15 +444,13 @@ def test_fluid3_equivalence(p) -> None:
 
 
 # ----------------------------------------------------------------------------- prony
-
 BRANCHES = [(1.0, 0.1), (0.3, 2.0), (2.0, 30.0)]
 HISTORY = [(0.0, 1.0), (1.5, -0.5), (4.0, 2.0), (10.0, 0.0)]
 
 
 def _ode_reference(t_eval, history, mu_inf, branches, eta_inf):
     """Integrate sigma = mu_inf eps + eta_inf eps' + sum h_j, h_j' = mu_j eps' - h_j/tau_j."""
-    mu = np.array([b[0] for b in branches])
-    tau = np.array([b[1] for b in branches])
+    mu, tau = np.array(branches).T
     y = np.zeros(1 + mu.size)  # (eps, h_1..h_p)
     out = np.zeros_like(t_eval)
     bounds = [h[0] for h in history] + [t_eval[-1] + 1.0]
@@ -510,11 +461,9 @@ def _ode_reference(t_eval, history, mu_inf, branches, eta_inf):
             y = y + np.concatenate([[de], mu * de])
 
         def rhs(_t, y, sig=sig):
-            h = y[1:]
-            if eta_inf > 0.0:
-                de = (sig - mu_inf * y[0] - h.sum()) / eta_inf
-            else:
-                de = np.sum(h / tau) / (mu_inf + mu.sum())
+            h = y[1:]  # eps' from d/dt of the stress balance (eta_inf = 0) or from it directly
+            de = ((sig - mu_inf * y[0] - h.sum()) / eta_inf if eta_inf > 0.0
+                  else np.sum(h / tau) / (mu_inf + mu.sum()))
             return np.concatenate([[de], mu * de - h / tau])
 
         mask = (t_eval >= t0) & (t_eval < t1)
@@ -543,16 +492,11 @@ def test_prony_poles_and_laplace(mu_inf: float, eta_inf: float) -> None:
     """Rates are minus the roots of N(s), and L[J](s) = 1/(s Q(s)) exactly."""
     pp = PronyParameters(mu_inf, tuple(BRANCHES), eta_inf)
     cc = creep_compliance(pp)
-    d = np.polynomial.Polynomial([1.0])
-    for _, tau in BRANCHES:
-        d = d * np.polynomial.Polynomial([1.0, tau])
-    num = np.polynomial.Polynomial([mu_inf, eta_inf]) * d
-    for j, (mu, tau) in enumerate(BRANCHES):
-        term = np.polynomial.Polynomial([0.0, mu * tau])
-        for i, (_, tau_i) in enumerate(BRANCHES):
-            if i != j:
-                term = term * np.polynomial.Polynomial([1.0, tau_i])
-        num = num + term
+    poly = np.polynomial.Polynomial
+    factors = [poly([1.0, tau]) for _, tau in BRANCHES]  # 1 + s tau_j
+    den = reduce(mul, factors)  # N(s) = Q(s) D(s), D = prod(1 + s tau_j)
+    num = poly([mu_inf, eta_inf]) * den
+    num = num + sum(poly([0.0, mu * tau]) * (den // f) for (mu, tau), f in zip(BRANCHES, factors))
     roots = num.roots()
     assert np.all(np.abs(roots.imag) <= 1e-10 * np.abs(roots))
     poles = np.sort(-roots.real)
