@@ -84,8 +84,7 @@ case "${1:-}" in
     exec 9>"$cache/.lock-$other"; flock 9; setup; mounts; flock -u 9
     chroot "$root" /usr/bin/env -i PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
       HOME=/root LANG=C.UTF-8 CI="${CI:-}" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
-      OMPI_MCA_plm=isolated OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 \
-      DOLFINX_CELL_VENV=/root/venv-dolfinx-cell \
+      OMPI_MCA_btl='^tcp' OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 \
       bash -c 'cd /src && "$@"' bash "$@"
     ;;
   umount) umounts ;;

@@ -50,12 +50,11 @@ def test_legendre_coefficients_exact(n: int) -> None:
         assert c == pytest.approx(ref[m], rel=RT, abs=RT)
         pm = npleg.legval(x, [0.0] * m + [1.0])
         assert c == pytest.approx((2 * m + 1) / 2 * np.sum(w * x**n * pm), rel=1e-11, abs=1e-13)
-
-
-def test_legendre_worked_cases() -> None:
-    # Eq. A.4 and A.19 of the thesis, exactly.
-    assert cos_power_legendre(2) == {0: Fraction(1, 3), 2: Fraction(2, 3)}
-    assert cos_power_legendre(4) == {0: Fraction(7, 35), 2: Fraction(20, 35), 4: Fraction(8, 35)}
+    # Eq. A.4 (/3), A.19 (/35) and the textbook x^6 expansion (/231).
+    worked = {2: (3, 1, 2), 4: (35, 7, 20, 8), 6: (231, 33, 110, 72, 16)}
+    if n in worked:
+        den, *num = worked[n]
+        assert coeffs == {2 * i: Fraction(v, den) for i, v in enumerate(num)}
 
 
 # ----------------------------------------------------------------------------- n = 2
@@ -64,10 +63,8 @@ def _n2_closed_form(nu: float, s: float, r0: float, r: np.ndarray, phi: np.ndarr
     a0 = -s / (12 * (1 + nu))  # A.5 (times r0**0)
     a2 = -s / (3 * (10 * nu + 14))  # A.14 (A_2 r0**2)
     b2 = s * (7 + 2 * nu) / (3 * (10 * nu + 14))  # A.15 (B_2 r0**0)
-    rho = r / r0
-    c = np.cos(phi)
-    p2 = 0.5 * (3 * c**2 - 1)
-    dp2 = -3 * c * np.sin(phi)
+    rho, c = r / r0, np.cos(phi)
+    p2, dp2 = 0.5 * (3 * c**2 - 1), -3 * c * np.sin(phi)
     # A.16 at general r, and the derived u_phi = [a (m+5-4nu) rho^3 + b rho] dP2/dphi.
     u_r = r0 * (a0 * (-2 + 4 * nu) * rho + (a2 * 12 * nu * rho**3 + 2 * b2 * rho) * p2)
     u_phi = r0 * (a2 * (7 - 4 * nu) * rho**3 + b2 * rho) * dp2
@@ -85,14 +82,11 @@ def _n2_closed_form(nu: float, s: float, r0: float, r: np.ndarray, phi: np.ndarr
 @pytest.mark.parametrize(("G", "sigma0", "r0"), [(1.0, 1.0, 1.0), (30.0, -2.5, 7.5)])
 def test_n2_matches_appendix_closed_form(nu: float, G: float, sigma0: float, r0: float) -> None:
     sol = sphere_solution(2, nu, sigma0=sigma0, G=G, r0=r0)
-    r = r0 * np.linspace(0.0, 1.0, 9)[:, None]
-    phi = np.linspace(0.0, np.pi, 13)[None, :]
+    r, phi = r0 * np.linspace(0.0, 1.0, 9)[:, None], np.linspace(0.0, np.pi, 13)[None, :]
     (a0, a2, b2), u_r, u_phi, w_surface = _n2_closed_form(nu, sigma0 / G, r0, r, phi)
-    modes = sol.modes()
-    assert modes[0] == pytest.approx((a0, 0.0), rel=RT, abs=0.0)
-    assert modes[2] == pytest.approx((a2, b2), rel=RT)
-    scale = abs(sigma0) / G * r0
-    got_r, got_phi = sol.displacement(r, phi)
+    assert sol.modes()[0] == pytest.approx((a0, 0.0), rel=RT, abs=0.0)
+    assert sol.modes()[2] == pytest.approx((a2, b2), rel=RT)
+    scale, (got_r, got_phi) = abs(sigma0) / G * r0, sol.displacement(r, phi)
     np.testing.assert_allclose(got_r, u_r, rtol=0, atol=RT * scale)
     np.testing.assert_allclose(got_phi, u_phi, rtol=0, atol=RT * scale)
     got_w, _ = sol.displacement(r0, phi)
@@ -117,13 +111,10 @@ def test_table_4_5(n: int) -> None:
     """
     unit = sphere_solution(n, 0.49, sigma0=1.0, G=1.0)
     sol = sphere_solution(n, 0.49, sigma0=S_TABLE, G=1.0)
-    axis, equator = TABLE_4_5[n]
-    for printed, value, per_unit in (
-        (axis, sol.strain_axis, unit.strain_axis),
-        (equator, sol.strain_equator, unit.strain_equator),
-    ):
-        tol = HALF_UNIT + abs(per_unit) * HALF_UNIT
-        assert abs(value - printed) <= tol
+    values = (sol.strain_axis, sol.strain_equator)
+    per_units = (unit.strain_axis, unit.strain_equator)
+    for printed, value, per_unit in zip(TABLE_4_5[n], values, per_units):
+        assert abs(value - printed) <= HALF_UNIT + abs(per_unit) * HALF_UNIT
 
 
 def test_table_4_5_single_load_level() -> None:
@@ -142,10 +133,8 @@ def test_table_4_5_single_load_level() -> None:
 @pytest.mark.parametrize("n", [0, 2, 4, 6, 12, 24])
 @pytest.mark.parametrize("nu", NUS)
 def test_surface_traction(n: int, nu: float) -> None:
-    sigma0, G, r0 = 2.0, 30.0, 7.5
-    sol = sphere_solution(n, nu, sigma0=sigma0, G=G, r0=r0)
-    phi = np.linspace(0.0, np.pi, 181)
-    s_r, _, _, s_rphi = sol.stress(r0, phi)
+    sigma0, r0, phi = 2.0, 7.5, np.linspace(0.0, np.pi, 181)
+    s_r, _, _, s_rphi = sphere_solution(n, nu, sigma0=sigma0, G=30.0, r0=r0).stress(r0, phi)
     np.testing.assert_allclose(s_r, sigma0 * np.cos(phi) ** n, rtol=0, atol=RT * sigma0)
     np.testing.assert_allclose(s_rphi, 0.0, rtol=0, atol=RT * sigma0)
 
@@ -171,8 +160,7 @@ def test_mean_surface_displacement(n: int, nu: float) -> None:
 def test_n0_hydrostatic(nu: float) -> None:
     sigma0, G, r0 = -3.0, 5.0, 2.0
     sol = sphere_solution(0, nu, sigma0=sigma0, G=G, r0=r0)
-    r = np.linspace(0.0, r0, 7)[:, None]
-    phi = np.linspace(0.0, np.pi, 5)[None, :]
+    r, phi = np.linspace(0.0, r0, 7)[:, None], np.linspace(0.0, np.pi, 5)[None, :]
     u_r, u_phi = sol.displacement(r, phi)
     expected = sigma0 * r * (1 - 2 * nu) / (2 * G * (1 + nu)) + 0 * phi
     np.testing.assert_allclose(u_r, expected, rtol=RT, atol=RT * abs(sigma0) / G * r0)
@@ -188,23 +176,19 @@ def test_n0_hydrostatic(nu: float) -> None:
 def test_cylindrical_components_and_scaling(n: int) -> None:
     sol = sphere_solution(n, 0.45, sigma0=0.7, G=3.0, r0=2.0)
     ref = sphere_solution(n, 0.45, sigma0=0.7, G=3.0, r0=1.0)
-    rho = np.linspace(0.0, 1.4, 8)[:, None]
-    z = np.linspace(-1.4, 1.4, 9)[None, :]
+    rho, z = np.linspace(0.0, 1.4, 8)[:, None], np.linspace(-1.4, 1.4, 9)[None, :]
     u_rho, u_z = sol.displacement_rz(rho, z)
     # Scaling: lengths scale with r0 at fixed sigma0/G.
-    u_rho1, u_z1 = ref.displacement_rz(rho / 2.0, z / 2.0)
-    np.testing.assert_allclose(u_rho, 2.0 * u_rho1, rtol=RT, atol=RT)
-    np.testing.assert_allclose(u_z, 2.0 * u_z1, rtol=RT, atol=RT)
+    scaled = 2.0 * np.array(ref.displacement_rz(rho / 2.0, z / 2.0))
+    np.testing.assert_allclose((u_rho, u_z), scaled, rtol=RT, atol=RT)
     # Even modes: mirror symmetry about z = 0; no radial motion on the axis.
-    u_rho_m, u_z_m = sol.displacement_rz(rho, -z)
-    np.testing.assert_allclose(u_rho_m, u_rho, rtol=RT, atol=RT)
-    np.testing.assert_allclose(u_z_m, -u_z, rtol=RT, atol=RT)
+    mirrored = sol.displacement_rz(rho, -z)
+    np.testing.assert_allclose(mirrored, (u_rho, -u_z), rtol=RT, atol=RT)
     np.testing.assert_allclose(u_rho[0], 0.0, atol=RT)
     # Poles and equator agree with the spherical radial component.
     assert sol.displacement_rz(0.0, 2.0)[1] == pytest.approx(2.0 * sol.strain_axis, rel=RT)
     assert sol.displacement_rz(2.0, 0.0)[0] == pytest.approx(2.0 * sol.strain_equator, rel=RT)
-    # Centre: finite and zero.
-    assert sol.displacement_rz(0.0, 0.0) == (0.0, 0.0)
+    assert sol.displacement_rz(0.0, 0.0) == (0.0, 0.0)  # centre: fixed, stresses finite
     assert all(np.isfinite(c) for c in sol.stress(0.0, 0.3))
 
 
@@ -238,11 +222,10 @@ def _navier_residual(sol: SphereSolution, pts: np.ndarray, h: float, nu: float):
 def test_navier_equilibrium(n: int, nu: float) -> None:
     """The central-difference residual must be pure O(h^2) truncation (or round-off).
 
-    Each stencil's error is h^2/12 u'''' + O(h^4), so R(h/2) = R(h)/4 up to a
-    relative O((d h)^2) correction, d = n + 1 the polynomial degree.  A field
-    violating Navier's equations would leave R -> const (ratio 1).  For n <= 2
-    (cubic field) the stencils are exact and only round-off ~ eps |u| / h^2,
-    amplified by 1/(1-2nu) and ~16 stencil terms, remains.
+    Each stencil's error is h^2/12 u'''' + O(h^4), so R(h/2) = R(h)/4 up to a relative
+    O((d h)^2) correction, d = n + 1 the polynomial degree; a field violating Navier's
+    equations would leave R -> const (ratio 1).  For n <= 2 (cubic field) the stencils are
+    exact: only round-off ~ eps |u| / h^2, times 1/(1-2nu) and ~16 stencil terms, remains.
     """
     sol, h = sphere_solution(n, nu, sigma0=1.0, G=1.0), 0.02
     pts = np.random.default_rng(7).uniform(-0.5, 0.5, size=(25, 3))
@@ -289,38 +272,44 @@ def test_stress_matches_fd_of_displacement(n: int, nu: float) -> None:
     e1, e2 = (_fd_stress(sol, r, phi, step) - exact for step in (h, h / 2))
     assert np.max(np.abs(e2)) / np.max(np.abs(e1)) == pytest.approx(0.25, abs=0.01)
     # Richardson combination removes the h^2 term: residual O(h^4) + round-off.
-    rich = (4 * e2 - e1) / 3
-    assert np.max(np.abs(rich)) <= 1e-3 * np.max(np.abs(e1))
+    assert np.max(np.abs((4 * e2 - e1) / 3)) <= 1e-3 * np.max(np.abs(e1))
 
 
 # ----------------------------------------------------------------------------- validation
 @pytest.mark.parametrize(
-    ("kwargs", "match"),
+    ("call", "match"),
     [
-        ({"n": 3, "nu": 0.3}, "n must be an even integer >= 0, got n=3"),
-        ({"n": -2, "nu": 0.3}, "n=-2"),
-        ({"n": 2.0, "nu": 0.3}, "n must be an even integer"),
-        ({"n": True, "nu": 0.3}, "n must be an even integer"),
-        ({"n": 2, "nu": 0.5}, r"nu must lie in \(-1, 0.5\), got nu=0.5"),
-        ({"n": 2, "nu": -1.0}, "nu=-1.0"),
-        ({"n": 2, "nu": float("nan")}, "nu must lie"),
-        ({"n": 2, "nu": 0.3, "E": -1}, "E must be > 0, got E=-1"),
-        ({"n": 2, "nu": 0.3, "G": 0.0}, "G must be > 0, got G=0.0"),
-        ({"n": 2, "nu": 0.3, "E": 1.0, "G": 1.0}, "exactly one of E or G"),
-        ({"n": 2, "nu": 0.3, "r0": 0.0}, "r0 must be > 0"),
-        ({"n": 2, "nu": 0.3, "sigma0": math.inf}, "sigma0 must be a finite"),
+        (lambda: sphere_solution(3, 0.3), "n must be an even integer >= 0, got n=3"),
+        (lambda: sphere_solution(-2, 0.3), "n=-2"),
+        (lambda: sphere_solution(2.0, 0.3), "n must be an even integer"),
+        (lambda: sphere_solution(True, 0.3), "n must be an even integer"),
+        (lambda: sphere_solution(2, 0.5), r"nu must lie in \(-1, 0.5\), got nu=0.5"),
+        (lambda: sphere_solution(2, -1.0), "nu=-1.0"),
+        (lambda: sphere_solution(2, math.nan), "nu must lie"),
+        (lambda: sphere_solution(2, 0.3, E=-1), "E must be > 0, got E=-1"),
+        (lambda: sphere_solution(2, 0.3, G=0.0), "G must be > 0, got G=0.0"),
+        (lambda: sphere_solution(2, 0.3, E=1.0, G=1.0), "exactly one of E or G"),
+        (lambda: sphere_solution(2, 0.3, r0=0.0), "r0 must be > 0"),
+        (lambda: sphere_solution(2, 0.3, sigma0=math.inf), "sigma0 must be a finite"),
+        (lambda: SphereSolution(n=5, nu=0.3, G=1.0, sigma0=1.0), "n=5"),
+        (lambda: SphereSolution(n=2, nu=0.3, G=-1.0, sigma0=1.0), "G must be > 0"),
+        (lambda: prony_creep(1.0, [(0.0, 1.0)], -1.0), "mu_inf must be >= 0, got mu_inf=-1.0"),
+        (lambda: prony_creep(1.0, [(0.0, 1.0)], 1.0, [(1.0, 0.0)]), r"branches\[0\] tau"),
+        (lambda: prony_creep(1.0, [(0.0, 1.0)], 1.0, eta_inf=-2), "eta_inf must be >= 0"),
+        (lambda: prony_creep(1.0, [(0.0, 1.0)], 0.0), "no stiffness"),
+        (lambda: prony_creep(1.0, [(1.0, 1.0), (1.0, 0.0)], 1.0), "strictly increasing"),
+        (lambda: sls_creep(1.0, 1.0, 0.0, 1.0, 1.0), "mu0 must be > 0, got mu0=0.0"),
+        (lambda: kv_creep(1.0, 1.0, 1.0, -3.0), "eta must be > 0, got eta=-3.0"),
+        (lambda: fluid3_creep(1.0, 1.0, 1.0, 1.0, 1.0, t_off=0.0), "t_off must be > 0"),
+        (lambda: kv_creep(1.0, "x", 1.0, 1.0), "sigma0 must be finite"),
     ],
 )
-def test_sphere_validation(kwargs: dict, match: str) -> None:
+def test_validation(call, match: str) -> None:
     with pytest.raises(ValueError, match=match):
-        sphere_solution(**kwargs)
+        call()
 
 
-def test_sphere_dataclass_validation_and_moduli() -> None:
-    with pytest.raises(ValueError, match="n=5"):
-        SphereSolution(n=5, nu=0.3, G=1.0, sigma0=1.0)
-    with pytest.raises(ValueError, match="G must be > 0"):
-        SphereSolution(n=2, nu=0.3, G=-1.0, sigma0=1.0)
+def test_sphere_moduli_and_frozen() -> None:
     assert sphere_solution(2, 0.25, E=5.0).G == pytest.approx(2.0, rel=RT)
     assert sphere_solution(2, 0.25).G == 1.0
     with pytest.raises(AttributeError):
@@ -350,13 +339,11 @@ CREEP_CASES = {
     "sls": (sls_creep, sls_as_prony, _j_sls, (1.0, 5.0, 0.3), 0.7, 1 / 6.0, 1.0, 0.0),
     "kv-neutrophil": (kv_creep, kv_as_prony, _j_kv, (30.3, 407.8), 30.0, 0.0, 1 / 30.3, 0.0),
     "kv": (kv_creep, kv_as_prony, _j_kv, (2.0, 0.5), 3.0, 0.0, 0.5, 0.0),
-    "3pf-cortex": (fluid3_creep, fluid3_as_prony, _j_3pf, (150.0, 1500.0, 7.5), 2.5, 0.0, None,
-                   2.5 / 1500.0),
-    "3pf-cyto": (fluid3_creep, fluid3_as_prony, _j_3pf, (20.0, 120.0, 65.0), 0.2, 0.0, None,
-                 0.2 / 120.0),
-    "3pf-0.2s": (fluid3_creep, fluid3_as_prony, _j_3pf, (135.0, 60.0, 8.0), 2.5, 0.0, None,
-                 2.5 / 60.0),
 }
+_F3 = (fluid3_creep, fluid3_as_prony, _j_3pf)  # Table 4.2 cortex (2.5 s), cytoplasm, (0.2 s)
+for _name, _p, _t_off in [("3pf-cortex", (150.0, 1500.0, 7.5), 2.5), ("3pf-cyto",
+                          (20.0, 120.0, 65.0), 0.2), ("3pf-0.2s", (135.0, 60.0, 8.0), 2.5)]:
+    CREEP_CASES[_name] = (*_F3, _p, _t_off, 0.0, None, _t_off / _p[1])
 F3 = [c[3] for c in CREEP_CASES.values() if c[0] is fluid3_creep]
 
 
@@ -365,8 +352,7 @@ F3 = [c[3] for c in CREEP_CASES.values() if c[0] is fluid3_creep]
 def test_creep_formula_and_prony(case: str, unload: bool) -> None:
     """Each closed form equals the literal formula and the generalized-Maxwell solver."""
     func, to_prony, j_lit, p, t_off, *_ = CREEP_CASES[case]
-    t_off = t_off if unload else None
-    sigma0 = 0.01
+    t_off, sigma0 = (t_off if unload else None), 0.01
     t = np.linspace(-1.0, 8.0 * (t_off or 5.0), 301)
     got = func(t, sigma0, *p, t_off=t_off)
     expected = sigma0 * j_lit(t, *p)
@@ -377,8 +363,8 @@ def test_creep_formula_and_prony(case: str, unload: bool) -> None:
     scale = np.max(np.abs(expected))
     np.testing.assert_allclose(got, expected, rtol=0, atol=RT * scale)
     pp = to_prony(*p)
-    prony = prony_creep(t, hist, pp.mu_inf, pp.branches, pp.eta_inf)
-    np.testing.assert_allclose(prony, got, rtol=0, atol=RT * scale)
+    np.testing.assert_allclose(prony_creep(t, hist, pp.mu_inf, pp.branches, pp.eta_inf), got,
+                               rtol=0, atol=RT * scale)
     assert np.all(got[t < 0] == 0.0)
 
 
@@ -391,9 +377,9 @@ def test_creep_limits_and_unloading(case: str) -> None:
     big = 1e6 * t_off
     if j_inf is not None:
         assert func(big, sigma0, *p) == pytest.approx(sigma0 * j_inf, rel=RT)
-    else:  # 3pF: slope sigma0/eta1 plus the saturated Kelvin-Voigt strain sigma0/k
+    else:  # 3pF: slope sigma0/eta1 plus sigma0/k; cancellation costs eps*k*big/eta1 < 1e-10
         k, eta1, _ = p
-        assert func(big, sigma0, *p) - sigma0 * big / eta1 == pytest.approx(sigma0 / k, rel=1e-6)
+        assert func(big, sigma0, *p) - sigma0 * big / eta1 == pytest.approx(sigma0 / k, rel=1e-9)
     before = func(t_off * (1 - 1e-14), sigma0, *p, t_off=t_off)
     at = func(t_off, sigma0, *p, t_off=t_off)
     # Only the instantaneous compliance can jump; 1e-14 of t_off of creep adds <= 1e-12.
@@ -418,10 +404,7 @@ def _q_3pf(s, k, eta1, eta2):
 
 
 def _q_prony(s, pp: PronyParameters):
-    q = pp.mu_inf + pp.eta_inf * s
-    for mu, tau in pp.branches:
-        q = q + mu * s * tau / (1 + s * tau)
-    return q
+    return pp.mu_inf + pp.eta_inf * s + sum(mu * s * tau / (1 + s * tau) for mu, tau in pp.branches)
 
 
 @pytest.mark.parametrize("p", F3)
@@ -434,8 +417,7 @@ def test_fluid3_equivalence(p) -> None:
     ((mu_m, tau_m),) = pp.branches
     assert mu_m == pytest.approx(eta1**2 * k / (eta1 + eta2) ** 2, rel=RT)
     assert tau_m == pytest.approx((eta1 + eta2) / k, rel=RT)
-    s = np.array([1e-3, 0.1, 1.0, 7.0, 1e3]) * k / eta2
-    s = np.concatenate([s, s * (1 + 2j)])
+    s = np.array([1e-3, 0.1, 1.0, 7.0, 1e3]) * k / eta2 * np.array([[1.0], [1 + 2j]])
     np.testing.assert_allclose(_q_prony(s, pp), _q_3pf(s, *p), rtol=1e-11)
     cc = creep_compliance(pp)
     assert cc.j0 == 0.0
@@ -451,10 +433,8 @@ HISTORY = [(0.0, 1.0), (1.5, -0.5), (4.0, 2.0), (10.0, 0.0)]
 def _ode_reference(t_eval, history, mu_inf, branches, eta_inf):
     """Integrate sigma = mu_inf eps + eta_inf eps' + sum h_j, h_j' = mu_j eps' - h_j/tau_j."""
     mu, tau = np.array(branches).T
-    y = np.zeros(1 + mu.size)  # (eps, h_1..h_p)
-    out = np.zeros_like(t_eval)
+    y, out, prev = np.zeros(1 + mu.size), np.zeros_like(t_eval), 0.0  # y = (eps, h_1..h_p)
     bounds = [h[0] for h in history] + [t_eval[-1] + 1.0]
-    prev = 0.0
     for (t0, sig), t1 in zip(history, bounds[1:]):
         if eta_inf == 0.0:  # instantaneous elastic jump
             de = (sig - prev) / (mu_inf + mu.sum())
@@ -469,9 +449,7 @@ def _ode_reference(t_eval, history, mu_inf, branches, eta_inf):
         mask = (t_eval >= t0) & (t_eval < t1)
         sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=1e-12, atol=1e-14,
                         t_eval=np.append(t_eval[mask], t1))
-        out[mask] = sol.y[0, :-1]
-        y = sol.y[:, -1]
-        prev = sig
+        out[mask], y, prev = sol.y[0, :-1], sol.y[:, -1], sig
     return out
 
 
@@ -490,19 +468,16 @@ def test_prony_against_ode(mu_inf: float, eta_inf: float) -> None:
 @pytest.mark.parametrize("eta_inf", [0.0, 0.7])
 def test_prony_poles_and_laplace(mu_inf: float, eta_inf: float) -> None:
     """Rates are minus the roots of N(s), and L[J](s) = 1/(s Q(s)) exactly."""
-    pp = PronyParameters(mu_inf, tuple(BRANCHES), eta_inf)
+    pp, poly = PronyParameters(mu_inf, tuple(BRANCHES), eta_inf), np.polynomial.Polynomial
     cc = creep_compliance(pp)
-    poly = np.polynomial.Polynomial
     factors = [poly([1.0, tau]) for _, tau in BRANCHES]  # 1 + s tau_j
     den = reduce(mul, factors)  # N(s) = Q(s) D(s), D = prod(1 + s tau_j)
     num = poly([mu_inf, eta_inf]) * den
     num = num + sum(poly([0.0, mu * tau]) * (den // f) for (mu, tau), f in zip(BRANCHES, factors))
     roots = num.roots()
     assert np.all(np.abs(roots.imag) <= 1e-10 * np.abs(roots))
-    poles = np.sort(-roots.real)
-    assert np.sort(cc.rates) == pytest.approx(poles, rel=1e-9, abs=1e-12)
-    s = np.array([0.05, 0.3, 1.0, 4.0, 25.0])
-    s = np.concatenate([s, s * (1 - 0.7j)])
+    assert np.sort(cc.rates) == pytest.approx(np.sort(-roots.real), rel=1e-9, abs=1e-12)
+    s = np.array([0.05, 0.3, 1.0, 4.0, 25.0]) * np.array([[1.0], [1 - 0.7j]])
     lj = cc.j0 / s + sum(w / (s * (s + lam)) for w, lam in zip(cc.weights, cc.rates))
     np.testing.assert_allclose(lj, 1.0 / (s * _q_prony(s, pp)), rtol=1e-11)
     assert all(w >= 0.0 for w in cc.weights)
@@ -520,21 +495,3 @@ def test_prony_maxwell_fluid_and_scalar() -> None:
     assert prony_creep(1.0, [(0.0, 1.0)], 2.0) == pytest.approx(0.5, rel=RT)
     assert isinstance(creep_compliance(PronyParameters(2.0)), CreepCompliance)
 
-
-@pytest.mark.parametrize(
-    ("call", "match"),
-    [
-        (lambda: prony_creep(1.0, [(0.0, 1.0)], -1.0), "mu_inf must be >= 0, got mu_inf=-1.0"),
-        (lambda: prony_creep(1.0, [(0.0, 1.0)], 1.0, [(1.0, 0.0)]), r"branches\[0\] tau"),
-        (lambda: prony_creep(1.0, [(0.0, 1.0)], 1.0, eta_inf=-2), "eta_inf must be >= 0"),
-        (lambda: prony_creep(1.0, [(0.0, 1.0)], 0.0), "no stiffness"),
-        (lambda: prony_creep(1.0, [(1.0, 1.0), (1.0, 0.0)], 1.0), "strictly increasing"),
-        (lambda: sls_creep(1.0, 1.0, 0.0, 1.0, 1.0), "mu0 must be > 0, got mu0=0.0"),
-        (lambda: kv_creep(1.0, 1.0, 1.0, -3.0), "eta must be > 0, got eta=-3.0"),
-        (lambda: fluid3_creep(1.0, 1.0, 1.0, 1.0, 1.0, t_off=0.0), "t_off must be > 0"),
-        (lambda: kv_creep(1.0, "x", 1.0, 1.0), "sigma0 must be finite"),
-    ],
-)
-def test_creep_validation(call, match: str) -> None:
-    with pytest.raises(ValueError, match=match):
-        call()
