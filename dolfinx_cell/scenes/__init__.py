@@ -1,1 +1,1 @@
-"""Ready-made scenes: each module builds a :class:`~dolfinx_cell.scene.Scene` and its observables."""
+"""Ready-made scenes: each module builds a :class:`~dolfinx_cell.scene.Scene` and observables."""
