@@ -222,7 +222,7 @@ def eval_points(u: Any, points: np.ndarray) -> np.ndarray:
         links = cells.links(i)
         links = links[links < n_owned]
         if len(links) > 0:
-            local[i] = np.asarray(u.eval(pts[i], links[:0 + 1])).reshape(vs)
+            local[i] = np.asarray(u.eval(pts[i], links[:1])).reshape(vs)
             found[i] = 1
     # Lowest rank that found each point provides its value.
     owner_key = np.where(found == 1, comm.rank, comm.size).astype(np.int32)

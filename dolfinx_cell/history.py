@@ -12,10 +12,24 @@ exact for a strain that varies linearly over the step, and finite for every x_j 
 [0, ∞): g → 1 as x → 0 (instantaneous response) and g µ_j → η_j / Δt as µ_j → ∞ at fixed
 η_j (a dashpot). ``expm1`` avoids the cancellation of 1 − e^{-x} for small x.
 
-Parameters that change in time: the Maxwell branches and the dashpot use their
-values at the mid-step time t_{n+1/2} (a rate-type part integrates its rate over the
-step, and the midpoint keeps the scheme second order), and the equilibrium spring
-uses its value at t_{n+1} (σ∞ = D(µ∞(t)) ε(t) is a total, not an incremental, law).
+The parallel dashpot's stress η∞ D(1, ν) ε̇^{n+1} uses the second-order backward
+difference (BDF2, L-stable like the exponential recursion) on variable steps,
+
+    ε̇^{n+1} ≈ a ε^{n+1} + b ε^n + c ε^{n−1},  ω = Δt_n/Δt_{n−1},
+    a = (1+2ω)/(Δt(1+ω)),  c = ω²/(Δt(1+ω)),  b = −a − c,
+
+and restarts with the backward difference (a = 1/Δt, c = 0) on the first step after
+a load jump (the only place where ε̇ is discontinuous: the dashpot is in parallel with
+every other part, so ε̇ = (σ − σ∞ − Σ h_j)/η∞ follows the stress), or when ω > 2.4
+(beyond BDF2's zero-stability limit 1 + √2). The caller decides (``restart``); a body
+that starts at rest has ε^{−1} = ε^0 = 0. The average rate Δε/Δt alone would make every
+law with a dashpot (KV, 3pF) first order only.
+
+Parameters that change in time: the Maxwell branches use their values at the
+mid-step time t_{n+1/2} (a rate-type part integrates its rate over the step, and the
+midpoint keeps the scheme second order); the equilibrium spring and the dashpot use
+their values at t_{n+1} (σ∞ = D(µ∞(t)) ε(t) is a total law, and the dashpot's stress
+is η∞(t_{n+1}) times the strain rate at t_{n+1}).
 The stored h_j^n are not rescaled when µ_j changes: the branch stress relaxes from the
 value it had, as a spring-dashpot whose spring stiffens or softens does.
 
@@ -25,6 +39,7 @@ cell, ghosts included, so they need no global solve and no communication.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -32,6 +47,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from . import compat
 from .fields import FieldContext, TimeFunction, as_field
 from .kinematics import AxisymmetricSmallStrain, elastic_stress
 from .materials import GeneralizedMaxwell
@@ -47,6 +63,21 @@ def relaxation_factors(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     with np.errstate(divide="ignore", invalid="ignore"):
         g = np.where(x > 0.0, -np.expm1(-x) / np.where(x > 0.0, x, 1.0), 1.0)
     return decay, g
+
+
+def _inplace_view(f: Any) -> np.ndarray:
+    """Writable (points, 4) view of a quadrature field's array if its dof layout is the
+    identity, else a private zero array (then copied with ``set_values``)."""
+    arr = f.function.x.array
+    n = len(arr) // 4
+    idx = np.asarray(f._index)
+    if f._bs == 4 and idx.ndim == 1 and len(idx) == n and np.array_equal(idx, np.arange(n)):
+        return arr.reshape(n, 4)
+    return np.zeros_like(f.values)
+
+
+def _is_view(a: np.ndarray, f: Any) -> bool:
+    return np.shares_memory(a, f.function.x.array)
 
 
 class _Scalar:
@@ -91,18 +122,28 @@ class MaxwellHistory:
         m = material
         fields = {k: as_field(v) for k, v in m.parameters().items()}
         self._fields = fields
+        self._time_dependent = m.time_dependent  # evaluated once, not per step
         uniform = all(f.uniform for f in fields.values())
         self._sample = {k: ctx.sampler(f, rule) for k, f in fields.items()}
         self._nb = len(m.branches)
         self.E_eff_coef = _Scalar(rule, uniform, "E_eff")
         self.needs_previous = m.has_history or m.has_dashpot
+        self.needs_older = m.has_dashpot  # BDF2 dashpot rate needs ε^{n−1}
         self.has_rhs = self.needs_previous
         if self.needs_previous:
             self.E_rate_coef = _Scalar(rule, uniform, "E_rate")
+        if self.needs_older:
+            self.E_older_coef = _Scalar(rule, uniform, "E_older")
+        self.bdf_order = 0  # order of the last dashpot rate formula (1 or 2; 0: none)
         # Internal variables exist only for Maxwell branches.
         self.h = [rule.field((4,), f"h_{j}") for j in range(self._nb)]
         self.h_pred = rule.field((4,), "h_pred") if self._nb else None
-        self._h_vals = [np.zeros((len(self.h[0].values), 4)) for _ in self.h] if self._nb else []
+        # h_j values, updated in place: views of the Functions' arrays when the quadrature
+        # layout is the identity (the usual case), else private arrays copied after update
+        self._h_vals = [_inplace_view(f) for f in self.h]
+        self._h_copy = [not _is_view(v, f) for v, f in zip(self._h_vals, self.h)]
+        self._pred_view = _inplace_view(self.h_pred) if self._nb else None
+        self._cells = np.arange(compat.num_cells_with_ghosts(rule.mesh), dtype=np.int32)
         self._decay: list[np.ndarray] = []
         self._gmu: list[np.ndarray] = []
         self._last_key: tuple | None = None
@@ -119,14 +160,30 @@ class MaxwellHistory:
         return [h for f in self._fields.values() for h in f.histories()]
 
     # ----------------------------------------------------------------- per step
-    def prepare(self, t_old: float, t_new: float, dt: float) -> None:
+    def prepare(
+        self, t_old: float, t_new: float, dt: float, restart: bool = True,
+        dt_prev: float | None = None,
+    ) -> None:
         """Sample the parameters for the step t_old → t_new and set its coefficients.
+
+        Args:
+            restart: the strain rate may be discontinuous at ``t_old`` (first step,
+                after a jump or at a kink): the dashpot uses the one-step difference.
+            dt_prev: length of the previous step (for the BDF2 dashpot rate).
 
         Sets :attr:`matrix_changed` when E_eff differs from the previous step's on any
         rank (the step matrix then needs re-assembly and re-factorization).
         """
         m = self.material
-        key = (dt,) if not m.time_dependent else None
+        a_rate, c_rate = 1.0 / dt if dt > 0 else math.inf, 0.0
+        self.bdf_order = 1 if m.has_dashpot else 0
+        if m.has_dashpot and not restart and dt_prev is not None and dt_prev > 0:
+            w = dt / dt_prev
+            if w <= 2.4:
+                a_rate = (1.0 + 2.0 * w) / (dt * (1.0 + w))
+                c_rate = w * w / (dt * (1.0 + w))
+                self.bdf_order = 2
+        key = (dt, a_rate, c_rate) if not self._time_dependent else None
         if key is not None and key == self._last_key:
             self.matrix_changed = False
             self._predict()
@@ -145,7 +202,9 @@ class MaxwellHistory:
         if m.has_dashpot:
             if dt <= 0.0:
                 raise ValueError("a dashpot cannot take a zero-length step (it is rigid)")
-            E_rate = E_rate + s["eta_inf"](t_mid) / dt
+            eta = s["eta_inf"](t_new)
+            E_rate = E_rate + eta * a_rate
+            self.E_older_coef.set(eta * c_rate)
         E_eff = E_eff + E_rate
         old = self.E_eff_coef.current
         changed = old is None or old.shape != E_eff.shape or not np.array_equal(old, E_eff)
@@ -159,13 +218,25 @@ class MaxwellHistory:
 
     def _predict(self) -> None:
         """h_pred = Σ_j e^{-x_j} h_j^n, the part of σ^{n+1} known before the solve."""
-        if self._nb:
-            pred = sum(d[:, None] * h for d, h in zip(self._decay, self._h_vals))
-            self.h_pred.set_values(pred)  # type: ignore[union-attr]
+        if not self._nb:
+            return
+        out = self._pred_view if self._pred_view is not None else np.empty_like(self._h_vals[0])
+        np.multiply(self._decay[0][:, None], self._h_vals[0], out=out)
+        for d, h in zip(self._decay[1:], self._h_vals[1:]):
+            out += d[:, None] * h
+        if self._pred_view is None:
+            self.h_pred.set_values(out)  # type: ignore[union-attr]
 
-    def rhs_stress(self, u_old: Any) -> Any:
-        """Known stress of the step: to_tensor(h_pred) − D(E_rate) ε(u^n)."""
-        out = -elastic_stress(self.kin.strain(u_old), self.E_rate_coef.coef, self.material.nu)
+    def rhs_stress(self, u_old: Any, u_older: Any = None) -> Any:
+        """Known stress of the step: to_tensor(h_pred) − D(E_rate) ε(u^n)
+        + D(η∞ c)(ε(u^{n−1}) − ε(u^n)) (the last term only with a dashpot)."""
+        nu = self.material.nu
+        out = -elastic_stress(self.kin.strain(u_old), self.E_rate_coef.coef, nu)
+        if self.needs_older:
+            if u_older is None:
+                raise ValueError("a law with a dashpot needs u_older in rhs_stress")
+            d = self.kin.strain(u_older) - self.kin.strain(u_old)
+            out = out + elastic_stress(d, self.E_older_coef.coef, nu)
         if self._nb:
             out = out + self.kin.to_tensor(self.h_pred.function)  # type: ignore[union-attr]
         return out
@@ -174,15 +245,18 @@ class MaxwellHistory:
         """h_j ← e^{-x_j} h_j + g_j µ_j D(1, ν)(ε(u) − ε(u_old)), pointwise."""
         if not self._nb:
             return
-        if self._dstress is None:
+        if self._dstress is None:  # compiled once, evaluated every step
             de = self.kin.strain(u) - self.kin.strain(u_old)
-            self._dstress = self.rule.compile(
-                self.kin.to_vector(elastic_stress(de, 1.0, self.material.nu))
+            self._dstress = compat.compile_expression(
+                self.kin.to_vector(elastic_stress(de, 1.0, self.material.nu)), self.rule.points
             )
-        ds = self._dstress()
+        ds = compat.eval_expression(self._dstress, self.rule.mesh, self._cells).reshape(-1, 4)
         for j in range(self._nb):
-            self._h_vals[j] = self._decay[j][:, None] * self._h_vals[j] + self._gmu[j][:, None] * ds
-            self.h[j].set_values(self._h_vals[j])
+            h = self._h_vals[j]
+            h *= self._decay[j][:, None]
+            h += self._gmu[j][:, None] * ds
+            if self._h_copy[j]:
+                self.h[j].set_values(h)
 
     def total_stress(self, u: Any) -> Any:
         """σ∞ + Σ h_j as a UFL tensor (the dashpot's rate stress is not stored)."""

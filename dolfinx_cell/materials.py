@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Union
 
@@ -211,8 +213,23 @@ def thesis_emulation(model: str, nu: float, big: float, **p: float) -> Generaliz
 
     Args:
         big: the large modulus that stands in for an infinitely stiff spring.
+
+    Warns (:class:`~dolfinx_cell.series.ConditioningWarning`) when big·eps exceeds the
+    physical spring (E or k): then 1/big + 1/E rounds to 1/E, the emulation stops
+    converging, and only the exact constructors remain accurate.
     """
     _check_positive("big", big)
+    scale = {"kv": p.get("E"), "3pf": p.get("k")}.get(model)
+    if isinstance(scale, numbers.Real) and big * sys.float_info.epsilon > scale:
+        from .series import ConditioningWarning
+
+        warnings.warn(
+            f"thesis_emulation: big={big:g} exceeds modulus/eps="
+            f"{scale / sys.float_info.epsilon:.3g};"
+            " its compliance 1/big is below the round-off of the physical compliance, so the "
+            "emulation cannot approach the exact law any further in double precision",
+            ConditioningWarning, stacklevel=2,
+        )
     if model == "kv":
         return GeneralizedMaxwell(
             nu=nu, mu_inf=p["E"], branches=(Branch(big, p["eta"] / big),), name="kv-emulated"

@@ -52,11 +52,31 @@ class Simulation:
         body: a prebuilt :class:`meshes.TaggedMesh` to reuse (else built from the scene).
     """
 
+    #: Subclasses that enforce contact (:mod:`dolfinx_cell.contact`) set this to True.
+    accepts_obstacles = False
+    #: Subclasses that integrate inertia (:mod:`dolfinx_cell.dynamics`) set this to True.
+    supports_inertia = False
+
+    def __new__(cls, scene: Scene, *args: Any, **kwargs: Any) -> Simulation:
+        # Simulation(scene) with a density > 0 builds the Newmark solver instead.
+        if cls is Simulation and getattr(scene, "density", 0.0) > 0:
+            from .dynamics import NewmarkSimulation
+
+            cls = NewmarkSimulation
+        return super().__new__(cls)
+
+    formulation = "displacement"  # the Discretization.formulation this class solves
+
     def __init__(self, scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
         scene.validate()
-        if scene.obstacles:
+        if scene.discretization.formulation != self.formulation:
+            raise ValueError(
+                f"formulation={scene.discretization.formulation!r} is solved by "
+                "dolfinx_cell.mixed.MixedSimulation, not by Simulation"
+            )
+        if scene.obstacles and not self.accepts_obstacles:
             raise ValueError(f"scene {scene.name!r}: contact is not available in this solver")
-        if scene.density > 0:
+        if scene.density > 0 and not self.supports_inertia:
             raise ValueError(f"scene {scene.name!r}: inertia needs the Newmark solver")
         self.scene = scene
         self.comm = comm
@@ -84,6 +104,8 @@ class Simulation:
         self._after_jump = False
         self.history = MaxwellHistory(sc.material, self.rule, self.ctx, self.kin)
         self.u_old = fem.Function(self.V, name="u_old") if self.history.needs_previous else None
+        self.u_older = fem.Function(self.V, name="u_older") if self.history.needs_older else None
+        self._dt_prev: float | None = None  # length of the last step solved (BDF2 dashpot)
         self._build_bcs()
         self._build_forms()
 
@@ -119,9 +141,10 @@ class Simulation:
                 self._facets(b)  # validates the name
                 L = L + c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
         if self.history.has_rhs:
-            L = L - ufl.inner(self.history.rhs_stress(self.u_old), eps_v) * w * self.dx
+            known = self.history.rhs_stress(self.u_old, self.u_older)
+            L = L - ufl.inner(known, eps_v) * w * self.dx
         if isinstance(L, int):
-            L = ufl.inner(ufl.as_vector([0.0, 0.0]), v) * w * self.dx
+            L = ufl.inner(fem.Constant(self.mesh, PETSc.ScalarType((0.0, 0.0))), v) * w * self.dx
         self.solver = LinearSolver(a, L, self.bcs, self.u, self.counters, prefix=f"{sc.name}_")
 
     # ------------------------------------------------------------------ stepping
@@ -151,16 +174,30 @@ class Simulation:
             # A dashpot is rigid for an instant: the deformation cannot change.
             self.counters.skipped_steps += 1
         else:
-            self.history.prepare(self.t, t_new, dt)
+            # With a parallel dashpot the strain rate is continuous except at load jumps,
+            # so the dashpot's BDF2 rate restarts only after a jump step. The first step
+            # starts from rest when every load is zero there: the past is then ε = 0.
+            dt_prev = self._dt_prev
+            if dt_prev is None and not self._after_jump and self._starts_at_rest():
+                dt_prev = dt
+            restart = dt_prev is None or self._after_jump or dt == 0.0
+            self.history.prepare(self.t, t_new, dt, restart=restart, dt_prev=dt_prev)
             if self.history.matrix_changed:
                 self.solver.mark_matrix_changed()
             self._solve_step(t_new, dt)
             self.history.update(self.u, self.u_old)
             self.counters.history_updates += int(self.scene.material.has_history)
+            if self.u_older is not None:
+                self.u_older.x.array[:] = self.u_old.x.array
             if self.u_old is not None:
                 self.u_old.x.array[:] = self.u.x.array
+            self._dt_prev = dt if dt > 0.0 else None
         self.t = t_new
         self._after_jump = after_jump
+
+    def _starts_at_rest(self) -> bool:
+        """Whether the loads vanish just before the current time (a body at rest)."""
+        return all(h.left(self.t) == 0.0 for _, h in self._load_constants)
 
     def _solve_step(self, t_new: float, dt: float) -> None:
         """Solve the step's balance into ``self.u`` (contact solvers override this)."""

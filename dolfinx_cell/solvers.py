@@ -69,6 +69,9 @@ class LinearSolver:
         pc.setFactorSolverType(lu_solver_type())
         self.ksp.setFromOptions()
         self._matrix_current = False
+        self.mass: Any = None  # optional matrix added as mass_shift·mass to A (inertia)
+        self.mass_shift = 0.0  # its factor (4/Δt² for Newmark)
+        self.rhs_hook: Any = None  # optional callable(b) adding to the RHS before set_bc
 
     def mark_matrix_changed(self) -> None:
         """The bilinear form's coefficients changed: re-assemble and re-factorize next solve."""
@@ -79,6 +82,9 @@ class LinearSolver:
         self.A.zeroEntries()
         fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
         self.A.assemble()
+        if self.mass is not None:
+            self.A.axpy(self.mass_shift, self.mass,
+                        structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
         self.counters.matrix_assemblies += 1
         self.ksp.setOperators(self.A)
         self._matrix_current = True
@@ -91,6 +97,8 @@ class LinearSolver:
         fem_petsc.assemble_vector(self.b, self.L)
         fem_petsc.apply_lifting(self.b, [self.a], bcs=[self.bcs])
         self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        if self.rhs_hook is not None:
+            self.rhs_hook(self.b)
         fem_petsc.set_bc(self.b, self.bcs)
         self.counters.rhs_assemblies += 1
         return self.b

@@ -1,0 +1,496 @@
+"""Frictionless contact of the body with rigid walls: penalty and Lagrange multipliers.
+
+:class:`ContactSimulation` is a :class:`~dolfinx_cell.problem.Simulation` whose step
+solve honours the scene's obstacles (:mod:`dolfinx_cell.obstacles`). The step's
+balance without contact is the linear system K u = f of the parent (K assembled with
+the symmetry conditions). The gap of a boundary point is g = n · (x + u − p), measured
+in the current configuration; for the straight walls used here it is affine in u.
+
+Penalty (``method="penalty"``). The residual adds the UFL term on the potential
+contact boundary Γc
+
+    R(u; v) = K u − f − ∫_Γc κ ⟨−g(x + u)⟩₊ (n · v) 2πr ds,
+
+solved by Newton's method with the exact (generalised) Jacobian
+K + ∫_Γc κ H(−g) (n · du)(n · v) 2πr ds; the residual is piecewise linear, so Newton
+ends when the penetrating set stops changing. The contact pressure is κ ⟨−g⟩₊ and a
+penetration of order p/κ remains; it is reported.
+
+Lagrange multipliers (``method="lagrange"``). Node-wise non-penetration g_i ≥ 0 on the
+nodes of Γc, with multipliers λ_i ≥ 0 (the nodal contact force along n) and
+complementarity, solved by the primal–dual active-set method (a semi-smooth Newton
+method): for the current active set 𝒜, solve K u = f + Σ_𝒜 λ_i n_i with n_i · u_i =
+−g_i(x_i) exactly; then 𝒜 ← {i ∈ 𝒜: λ_i > 0} ∪ {i ∉ 𝒜: g_i < −tol}; repeat until 𝒜
+is stable on every rank. Nodes can enter and leave. No projection is ever applied.
+
+*Reduction used (instead of a saddle-point system).* Each constraint involves the two
+dofs of one node, so the multipliers are eliminated exactly by a node-wise rotation
+u = T ũ into (normal, tangent) components at the active nodes: ũ_n becomes a
+Dirichlet value −g_i(x_i) of the rotated system Tᵀ K T ũ = Tᵀ f, and ũ_t stays free
+(frictionless sliding). This is the null-space method: the reduced matrix is symmetric
+positive definite as soon as the contact removes the rigid mode, a plain LU (MUMPS)
+factorizes it, and no indefinite saddle-point solve or pivoting is needed. The
+multipliers are recovered afterwards as λ_i = n_i · (K u − f)_i. T is block diagonal
+with one 2×2 block per node, so every row lives on the rank that owns the node; all
+active-set decisions are made by the owner on owned nodes only (ghosts are never
+counted twice), and the stop test is a global reduction. Nodes whose u_r is fixed by
+the axis condition keep u_r = 0 and impose n_z u_z = −g_i instead.
+
+A body held only by contact (the neutrophil) has a singular K in the axial direction.
+The multiplier method starts, when no node is active, from the node of least gap (the
+body, pushed towards the wall, first touches there); the penalty method starts Newton
+from the rigid axial translation that brings the nearest node onto the wall. Neither
+adds stiffness or changes the equations.
+
+Robustness: a failed step (Newton or active set not converged, or a singular system)
+is halved and retried down to ``dt_min``; below it :class:`ContactError` names the time
+and the residual.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx.fem import petsc as fem_petsc
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from . import compat
+from .problem import Simulation
+from .scene import Scene
+from .solvers import SolverError, lu_solver_type
+
+__all__ = ["ContactError", "ContactSettings", "ContactSimulation"]
+
+METHODS = ("lagrange", "penalty")
+
+
+class ContactError(SolverError):
+    """The contact solve failed (message: one line with time and residual)."""
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """How contact is enforced and solved."""
+
+    method: str = "lagrange"  # lagrange | penalty
+    boundaries: tuple[str, ...] = ()  # names of the potential contact boundary Γc
+    penalty: float = 0.0  # penalty stiffness κ (stress per length); > 0 for "penalty"
+    length_scale: float = 1.0  # body size L: tolerances and penetration are relative to it
+    gap_tol: float = 1e-10  # a node enters contact when g < −gap_tol·L
+    rtol: float = 1e-10  # Newton: ‖R‖ ≤ rtol·‖f‖ (penalty)
+    max_iterations: int = 50  # Newton / active-set iterations per step
+    dt_min: float = 1e-3  # smallest step after halving (time units of the scene)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field."""
+        if self.method not in METHODS:
+            raise ValueError(f"contact method must be one of {METHODS}, got {self.method!r}")
+        if not self.boundaries:
+            raise ValueError("contact boundaries must name at least one boundary, got ()")
+        if self.method == "penalty" and not (math.isfinite(self.penalty) and self.penalty > 0):
+            raise ValueError(f"penalty must be > 0 for the penalty method, got {self.penalty}")
+        for name in ("length_scale", "gap_tol", "rtol", "dt_min"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {name}={v}")
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+
+
+def _lu(comm: MPI.Comm, A: Any) -> Any:
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    pc = ksp.getPC()
+    pc.setType("lu")
+    pc.setFactorSolverType(lu_solver_type())
+    return ksp
+
+
+class ContactSimulation(Simulation):
+    """A :class:`Simulation` with frictionless contact against the scene's obstacles.
+
+    Args:
+        scene: the experiment; ``scene.obstacles`` holds the walls.
+        contact: method and tolerances.
+        comm: MPI communicator.
+        body: a prebuilt :class:`meshes.TaggedMesh`.
+    """
+
+    accepts_obstacles = True
+
+    def __init__(self, scene: Scene, contact: ContactSettings,
+                 comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
+        contact.validate()
+        if not scene.obstacles:
+            raise ValueError(f"scene {scene.name!r}: contact needs at least one obstacle")
+        self.contact = contact
+        self.obstacles = tuple(scene.obstacles)
+        super().__init__(scene, comm, body)
+        self.stats = {"newton_iterations": 0, "active_set_iterations": 0, "step_cuts": 0,
+                      "factorizations": 0}
+        self.last: dict[str, float] = {}
+        self._setup_contact()
+
+    # ------------------------------------------------------------------ set-up
+    def _setup_contact(self) -> None:
+        V, c = self.V, self.contact
+        fdim = self.mesh.topology.dim - 1
+        facets = np.unique(np.concatenate([self._facets(b) for b in c.boundaries]))
+        nodes = fem.locate_dofs_topological(V, fdim, facets)
+        im = V.dofmap.index_map
+        self._n_owned = im.size_local
+        nodes = np.sort(nodes[nodes < im.size_local]).astype(np.int32)
+        fixed = np.zeros((im.size_local + im.num_ghosts, 2), dtype=bool)
+        for con in self.scene.constraints:
+            d = fem.locate_dofs_topological(V.sub(con.component), fdim, self._facets(con.boundary))
+            fixed[np.asarray(d) // 2, con.component] = True
+        keep = ~(fixed[nodes, 0] & fixed[nodes, 1])
+        self._cn = nodes[keep]
+        self._fixed_r = fixed[self._cn, 0]
+        self._X = V.tabulate_dof_coordinates()[self._cn, :2].copy()
+        self._g0 = np.int64(im.local_range[0])
+        self._gidx = self._g0 + self._cn.astype(np.int64)
+        m = len(self._cn)
+        self._act = np.zeros(m, dtype=bool)
+        self._obs = np.zeros(m, dtype=np.int32)
+        self._lam = np.zeros(m)
+        self._free_axial = not any(con.component == 1 for con in self.scene.constraints)
+        # lumped boundary weights ∫_Γc φ_i 2πr ds (to turn nodal forces into pressures)
+        v = ufl.TestFunction(V)
+        ids = tuple(self.body.facets[b] for b in c.boundaries)
+        self.ds_c = self.ds(ids)
+        wv = fem_petsc.assemble_vector(fem.form(v[0] * self.kin.weight() * self.ds_c))
+        wv.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        self._mass = wv.getArray().reshape(-1, 2)[self._cn, 0].copy()
+        wv.destroy()
+        self._f = self.solver.b.duplicate()
+        if c.method == "penalty":
+            self._build_penalty()
+
+    def _build_penalty(self) -> None:
+        kappa = fem.Constant(self.mesh, PETSc.ScalarType(self.contact.penalty))
+        self._kappa = kappa
+        x = ufl.SpatialCoordinate(self.mesh)
+        u, v, du = self.u, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
+        y = x + u
+        w = self.kin.weight()
+        F, J = 0, 0
+        for ob in self.obstacles:
+            n = ufl.as_vector([float(ob.normal[0]), float(ob.normal[1])])
+            g = ob.gap(y)
+            F = F - kappa * ufl.max_value(-g, 0.0) * ufl.dot(n, v) * w * self.ds_c
+            J = J + kappa * ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) \
+                * ufl.dot(n, du) * ufl.dot(n, v) * w * self.ds_c
+        self._Fc, self._Jc = fem.form(F), fem.form(J)
+        self._Kc = fem_petsc.create_matrix(self._Jc)
+        self._rc = fem_petsc.create_vector(self._Fc)
+
+    # ------------------------------------------------------------------ node data
+    def _node_u(self) -> np.ndarray:
+        return self.u.x.array.reshape(-1, 2)[self._cn]
+
+    def gaps(self) -> tuple[np.ndarray, np.ndarray]:
+        """(gap, obstacle index) of each owned contact node, nearest wall, current config."""
+        y = self._X + self._node_u()
+        gs = np.array([ob.gap(y) for ob in self.obstacles]).reshape(len(self.obstacles), -1)
+        k = np.argmin(gs, axis=0) if len(y) else np.zeros(0, dtype=int)
+        return gs[k, np.arange(len(y))], k.astype(np.int32)
+
+    def _gap_of(self, k: np.ndarray) -> np.ndarray:
+        y = self._X + self._node_u()
+        out = np.empty(len(y))
+        for j, ob in enumerate(self.obstacles):
+            sel = k == j
+            out[sel] = ob.gap(y[sel])
+        return out
+
+    def _normals(self, k: np.ndarray) -> np.ndarray:
+        return np.array([ob.normal for ob in self.obstacles])[k].reshape(-1, 2)
+
+    def _sum(self, v: float) -> float:
+        return float(self.comm.allreduce(v, op=MPI.SUM))
+
+    def _max(self, v: float) -> float:
+        return float(self.comm.allreduce(v, op=MPI.MAX))
+
+    def _step_matrix(self) -> Any:
+        if not getattr(self.solver, "_matrix_current", False):
+            self.solver.assemble_matrix()
+        return self.solver.A
+
+    # ------------------------------------------------------------------ stepping
+    def solve_static(self) -> None:
+        self._set_loads(0.0, True)
+        self.history.prepare(0.0, 0.0, 0.0)
+        if self.history.matrix_changed:
+            self.solver.mark_matrix_changed()
+        self._t_try = 0.0
+        self._solve_step(0.0, 0.0)
+
+    def step(self, t_new: float, after_jump: bool = False) -> None:
+        """Advance to ``t_new``; a failed contact solve is halved down to ``dt_min``."""
+        saved = (self.u.x.array.copy(), self._act.copy(), self._obs.copy(), self._lam.copy())
+        self._t_try = t_new
+        try:
+            super().step(t_new, after_jump)
+        except ContactError as err:
+            self.u.x.array[:] = saved[0]
+            self._act, self._obs, self._lam = saved[1], saved[2], saved[3]
+            dt = t_new - self.t
+            if 0.5 * dt < self.contact.dt_min:
+                raise ContactError(f"contact solve failed at t={t_new:.6g} with dt={dt:.3g} "
+                                   f"(dt_min={self.contact.dt_min:g}): {err}") from None
+            self.stats["step_cuts"] += 1
+            self.step(self.t + 0.5 * dt)
+            self.step(t_new, after_jump)
+
+    def _solve_step(self, t_new: float, dt: float) -> None:
+        if self.contact.method == "penalty":
+            self._solve_penalty()
+        else:
+            self._solve_lagrange()
+        self._finish_step()
+
+    # ------------------------------------------------------------------ multipliers
+    def _solve_lagrange(self) -> None:
+        A = self._step_matrix()
+        b = self.solver.assemble_rhs()
+        c = self.contact
+        if self._sum(int(self._act.sum())) == 0:
+            self._activate_nearest()
+        u_start = self.u.x.array.copy()
+        for it in range(1, c.max_iterations + 1):
+            self.stats["active_set_iterations"] += 1
+            self.u.x.array[:] = u_start
+            self._solve_active(A, b)
+            A.mult(compat.petsc_vec(self.u), self._f)
+            self._f.axpy(-1.0, b)
+            f = self._f.getArray().reshape(-1, 2)[self._cn]
+            n = self._normals(self._obs)
+            lam = np.where(self._fixed_r, f[:, 1] / np.where(self._fixed_r, n[:, 1], 1.0),
+                           np.einsum("ij,ij->i", f, n))
+            lam = np.where(self._act, lam, 0.0)
+            g, k = self.gaps()
+            lam_scale = self._max(float(np.max(np.abs(lam), initial=0.0)))
+            keep = self._act & (lam > -1e-12 * lam_scale)
+            enter = ~self._act & (g < -c.gap_tol * c.length_scale)
+            new = keep | enter
+            obs = np.where(enter, k, self._obs)
+            changed = self._sum(int(np.count_nonzero(new != self._act)))
+            self._lam = lam
+            if changed == 0:
+                self.last["iterations"] = it
+                return
+            self._act, self._obs = new, obs.astype(np.int32)
+            if self._sum(int(new.sum())) == 0:
+                raise ContactError(f"every node left contact at iteration {it}: nothing "
+                                   f"holds the body (max tensile multiplier {lam_scale:.3g})")
+        pen = self._max(float(np.max(np.maximum(-g, 0.0), initial=0.0)))
+        tens = self._max(float(np.max(np.where(self._act, -lam, 0.0), initial=0.0)))
+        raise ContactError(f"active set not stable after {c.max_iterations} iterations "
+                           f"({changed} nodes changing; residual: penetration {pen:.3e}, "
+                           f"tensile multiplier {tens:.3e})")
+
+    def _activate_nearest(self) -> None:
+        g, k = self.gaps()
+        gmin = float(np.min(g, initial=np.inf))
+        best = self.comm.allreduce(gmin, op=MPI.MIN)
+        if not math.isfinite(best):
+            raise ContactError("no contact node on any rank")
+        rank = self.comm.allreduce(self.comm.rank if gmin == best else self.comm.size, op=MPI.MIN)
+        if self.comm.rank == rank:
+            i = int(np.argmin(g))
+            self._act[i], self._obs[i] = True, k[i]
+
+    def _solve_active(self, A: Any, b: Any) -> None:
+        """Solve K u = f with n_i · u_i = −g_i(x_i) on the active nodes, by rotation."""
+        im = self.V.dofmap.index_map
+        nl = im.size_local
+        rows_dof = 2 * nl
+        gnode = self._g0 + np.arange(nl, dtype=np.int64)
+        ai = np.arange(0, 2 * rows_dof + 1, 2, dtype=PETSc.IntType)
+        aj = np.empty(2 * rows_dof, dtype=PETSc.IntType)
+        aj[0::2] = np.repeat(2 * gnode, 2)
+        aj[1::2] = np.repeat(2 * gnode + 1, 2)
+        aa = np.zeros((nl, 2, 2))
+        aa[:, 0, 0] = aa[:, 1, 1] = 1.0
+        act = np.flatnonzero(self._act)
+        n = self._normals(self._obs[act])
+        rot = act[~self._fixed_r[act]]
+        nr = n[~self._fixed_r[act]]
+        nodes = self._cn[rot]
+        aa[nodes, 0, 0], aa[nodes, 0, 1] = nr[:, 0], nr[:, 1]
+        aa[nodes, 1, 0], aa[nodes, 1, 1] = nr[:, 1], -nr[:, 0]
+        T = PETSc.Mat().createAIJ(size=((rows_dof, PETSc.DECIDE), (rows_dof, PETSc.DECIDE)),
+                                  csr=(ai, aj, aa.reshape(-1)), comm=self.comm)
+        T.assemble()
+        Kt = A.PtAP(T)
+        bt = b.duplicate()
+        T.multTranspose(b, bt)
+        # Dirichlet values of the constrained components (g(x + u) = g(x) + n·u = 0)
+        y0 = self._X[act]
+        g_ref = np.array([self.obstacles[k].gap(y0[j:j + 1])[0]
+                          for j, k in enumerate(self._obs[act])]) if len(act) else np.zeros(0)
+        rows = np.where(self._fixed_r[act], 2 * self._gidx[act] + 1, 2 * self._gidx[act])
+        nz = n[:, 1]
+        if np.any(self._fixed_r[act] & (np.abs(nz) < 1e-12)):
+            raise ContactError("a wall parallel to the axis meets an axis node")
+        vals = np.where(self._fixed_r[act], -g_ref / np.where(self._fixed_r[act], nz, 1.0), -g_ref)
+        xv = bt.duplicate()
+        xv.zeroEntries()
+        xv.setValues(rows.astype(PETSc.IntType), vals)
+        xv.assemble()
+        Kt.zeroRowsColumns(rows.astype(PETSc.IntType), 1.0, xv, bt)
+        ksp = _lu(self.comm, Kt)
+        ut = bt.duplicate()
+        ksp.solve(bt, ut)
+        reason = ksp.getConvergedReason()
+        self.stats["factorizations"] += 1
+        if reason <= 0:
+            for o in (ksp, Kt, T, bt, xv, ut):
+                o.destroy()
+            raise ContactError(f"singular contact system (KSP reason {reason})")
+        x = compat.petsc_vec(self.u)
+        T.mult(ut, x)
+        self.u.x.scatter_forward()
+        if not np.all(np.isfinite(self.u.x.array)):
+            raise ContactError("contact solve produced non-finite values")
+        for o in (ksp, Kt, T, bt, xv, ut):
+            o.destroy()
+
+    # ------------------------------------------------------------------ penalty
+    def _solve_penalty(self) -> None:
+        A = self._step_matrix()
+        b = self.solver.assemble_rhs()
+        c = self.contact
+        g, _ = self.gaps()
+        if self._free_axial and self._sum(int(np.count_nonzero(g < 0))) == 0:
+            self._rigid_predictor(g)
+        x = compat.petsc_vec(self.u)
+        du = b.duplicate()
+        x_old = b.duplicate()
+        res = self._penalty_residual(A, b).norm()
+        scale = max(b.norm(), res, 1e-300)
+        tol = c.rtol * scale
+        for it in range(1, c.max_iterations + 1):
+            if res <= tol:
+                self.last["iterations"] = it - 1
+                return
+            self.stats["newton_iterations"] += 1
+            self._Kc.zeroEntries()
+            fem_petsc.assemble_matrix(self._Kc, self._Jc, bcs=self.bcs, diagonal=0.0)
+            self._Kc.assemble()
+            J = A.copy()
+            J.axpy(1.0, self._Kc, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+            ksp = _lu(self.comm, J)
+            R = self._penalty_residual(A, b)
+            R.scale(-1.0)
+            ksp.solve(R, du)
+            reason = ksp.getConvergedReason()
+            self.stats["factorizations"] += 1
+            ksp.destroy()
+            J.destroy()
+            if reason <= 0 or not np.isfinite(du.norm()):
+                raise ContactError(f"singular Newton system at iteration {it} "
+                                   f"(residual {res:.3e})")
+            # backtracking on ‖R‖: the semi-smooth step can overshoot the contact set
+            x.copy(x_old)
+            alpha = 1.0
+            while True:
+                x_old.copy(x)
+                x.axpy(alpha, du)
+                self.u.x.scatter_forward()
+                new = self._penalty_residual(A, b).norm()
+                if new < (1.0 - 1e-4 * alpha) * res or alpha < 1e-3:
+                    break
+                alpha *= 0.5
+            step = alpha * du.norm()
+            res = new
+            if step <= 1e-13 * max(x.norm(), 1e-300) and res <= 1e-6 * scale:
+                # no progress possible beyond round-off
+                self.last["iterations"] = it
+                return
+        raise ContactError(f"Newton did not converge in {c.max_iterations} iterations "
+                           f"(residual {res:.3e}, tolerance {tol:.3e})")
+
+    def _penalty_residual(self, A: Any, b: Any) -> Any:
+        A.mult(compat.petsc_vec(self.u), self._f)
+        self._f.axpy(-1.0, b)
+        with self._rc.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(self._rc, self._Fc)
+        self._rc.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self._rc, self.bcs)
+        self._f.axpy(1.0, self._rc)
+        return self._f
+
+    def _rigid_predictor(self, g: np.ndarray) -> None:
+        """Translate axially so the nearest node sits 1e-6 L inside the wall."""
+        gmin = self.comm.allreduce(float(np.min(g, initial=np.inf)), op=MPI.MIN)
+        k = None
+        for j, ob in enumerate(self.obstacles):
+            gj = ob.gap(self._X + self._node_u())
+            if self.comm.allreduce(float(np.min(gj, initial=np.inf)), op=MPI.MIN) == gmin:
+                k = j
+                break
+        nz = float(self.obstacles[k].normal[1])
+        if abs(nz) < 1e-12:
+            raise ContactError("the body is free along the axis and no wall can stop it")
+        shift = -(gmin + 1e-6 * self.contact.length_scale) / nz
+        self.u.x.array.reshape(-1, 2)[:, 1] += shift
+        self.u.x.scatter_forward()
+
+    # ------------------------------------------------------------------ results
+    def _finish_step(self) -> None:
+        g, k = self.gaps()
+        pen = float(np.max(np.maximum(-g, 0.0), initial=0.0))
+        if self.contact.method == "penalty":
+            # nodal forces of the assembled penalty term (consistent with the balance);
+            # between nodes a curved facet can penetrate more than its nodes, so the
+            # reported penetration also includes the mean one, pressure / κ
+            self._penalty_residual(self._step_matrix(), self.solver.b)
+            f = -self._rc.getArray().reshape(-1, 2)[self._cn]
+            self._obs = k
+            n = self._normals(k)
+            self._lam = np.einsum("ij,ij->i", f, n)
+            self._act = self._lam > 0
+            ok = self._mass > 0
+            pm = np.where(ok, self._lam / np.where(ok, self._mass, 1.0), 0.0)
+            pen = max(pen, float(np.max(pm, initial=0.0)) / self.contact.penalty)
+        pen = self._max(pen)
+        self.last.update(max_penetration=pen,
+                         active_nodes=self._sum(int(self._act.sum())))
+
+    def max_penetration(self) -> float:
+        """Largest penetration max(−g, 0) over all contact nodes after the last solve."""
+        return float(self.last.get("max_penetration", 0.0))
+
+    def contact_nodes(self) -> dict[str, np.ndarray]:
+        """Every contact node on every rank (ordered by global index): reference and
+        current position, gap, active flag, nodal force λ and pressure λ / ∫φ 2πr ds."""
+        g, _ = self.gaps()
+        y = self._X + self._node_u()
+        # nodes with (almost) no boundary weight, e.g. a P2 vertex on the axis where
+        # ∫φ 2πr ds = 0, carry no pressure value (NaN)
+        mref = self._max(float(np.max(self._mass, initial=0.0)))
+        ok = self._mass > 1e-9 * mref
+        press = np.where(ok, self._lam / np.where(ok, self._mass, 1.0), np.nan)
+        local = np.column_stack([self._gidx.astype(float), self._X, y, g,
+                                 self._act.astype(float), self._lam, press])
+        allrows = np.concatenate(self.comm.allgather(local), axis=0).reshape(-1, 9)
+        allrows = allrows[np.argsort(allrows[:, 0], kind="stable")]
+        return {"x": allrows[:, 1:3], "y": allrows[:, 3:5], "gap": allrows[:, 5],
+                "active": allrows[:, 6] > 0.5, "force": allrows[:, 7], "pressure": allrows[:, 8]}
+
+    def contact_force(self) -> np.ndarray:
+        """Total force (2π r-weighted) the walls exert on the body, (F_r, F_z)."""
+        n = self._normals(self._obs)
+        f = (self._lam[:, None] * n).sum(axis=0) if len(n) else np.zeros(2)
+        return np.array([self._sum(float(f[0])), self._sum(float(f[1]))])

@@ -1,0 +1,309 @@
+"""The viscoelastic block benchmark of thesis sect. 3.2.5 (Table 3.1).
+
+A cylinder of radius ``width`` and half-height ``height`` is modelled in the (r, z)
+half-plane as the rectangle [0, width] x [0, height]: the axis (u_r = 0) and the
+bottom (u_z = 0) are symmetries, the right side is free and the top carries a uniform
+normal traction σ0·f(t). The stress is then uniaxial, σ_zz = σ0 f(t), everywhere, and
+because every part of the law shares one Poisson ratio, ε_zz(t) is exactly the 1D
+creep strain of the model and ε_rr = −ν ε_zz. Linear elements represent this state
+exactly, so the difference from the closed form is the time-discretization error.
+
+Error measure: ``max_rel_error`` = max over the recorded instants of
+|ε_zz,h(t) − ε_zz(t)| / max_t |ε_zz(t)| (normalised by the peak so that recovery toward
+zero strain stays well defined). At a load jump the record before the jump is compared
+with the left limit of the closed form, the one after with the right limit.
+
+Load step: ``l_step = 0`` (default) is an ideal jump, taken as a zero-length step (the
+exact instantaneous response; skipped for laws with a dashpot, which are rigid for an
+instant). ``l_step = L`` is the thesis's load step: the load rises linearly over L·Δt,
+and the closed form integrates the creep compliance over that rise exactly. Because the
+rise shortens with Δt, the strain of a law with a dashpot (KV, 3pF) has a curvature
+O(1/Δt) there, and the error of those laws is then first order in Δt (≈ 1 % at Δt = 0.5
+for the defaults); the SLS stays second order. Use ``l_step = 0`` for convergence studies.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from meshes import MeshSpec
+
+from ..analytic.creep import (
+    PronyParameters,
+    creep_compliance,
+    fluid3_creep,
+    kv_creep,
+    prony_creep,
+    sls_creep,
+)
+from ..fields import TimeFunction, load_step, step
+from ..loads import NormalTraction, Symmetry
+from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
+from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
+
+__all__ = ["BlockParams", "MODELS", "add_arguments", "block_material", "block_scene",
+           "exact_strain", "load_history", "main", "params_from_args", "run_block"]
+
+MODELS = ("sls", "kv", "3pf", "prony", "burgers")
+
+
+@dataclass(frozen=True)
+class BlockParams:
+    """Parameters of the block benchmark (defaults: thesis Table 3.1 for the SLS).
+
+    The model uses the fields it needs: sls (mu0, mu1, eta1); kv (E, eta);
+    3pf (k, eta1, eta2); burgers (E, eta1 = Maxwell part; k, eta2 = Kelvin–Voigt part);
+    prony (mu0 = µ∞ and ``prony_terms`` = ((µ_j, τ_j), ...)).
+    """
+
+    model: str = "sls"  # sls | kv | 3pf | prony | burgers
+    sigma0: float = 0.01  # traction on the top
+    mu0: float = 0.1  # SLS equilibrium spring; Prony µ∞
+    mu1: float = 0.2  # SLS branch spring
+    eta1: float = 2.0  # SLS branch dashpot; 3pF/Burgers series dashpot
+    E: float = 0.1  # Kelvin–Voigt spring; Burgers series spring
+    eta: float = 2.0  # Kelvin–Voigt dashpot
+    k: float = 0.1  # 3pF/Burgers Kelvin–Voigt spring
+    eta2: float = 2.0  # 3pF/Burgers Kelvin–Voigt dashpot
+    prony_terms: tuple[tuple[float, float], ...] = ((0.2, 10.0), (0.1, 1.0))  # (µ_j, τ_j)
+    nu: float = 0.49  # Poisson ratio
+    dt: float = 0.5  # time step
+    t_end: float = 60.0  # end time
+    t_off: float | None = None  # unloading time (None: creep only)
+    l_step: int = 0  # load rises over l_step steps (thesis: 1); 0 = ideal jump
+    width: float = 1.0  # cylinder radius
+    height: float = 1.0  # half height
+    h: float = 0.5  # mesh size
+    degree: int = 1  # Lagrange degree
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field."""
+        if self.model not in MODELS:
+            raise ValueError(f"model must be one of {MODELS}, got model={self.model!r}")
+        used = {"sls": ("mu0", "mu1", "eta1"), "kv": ("E", "eta"), "3pf": ("k", "eta1", "eta2"),
+                "burgers": ("E", "eta1", "k", "eta2"), "prony": ()}[self.model]
+        for name in used + ("width", "height", "h"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {name}={v}")
+        if self.model == "prony":
+            if not (math.isfinite(self.mu0) and self.mu0 >= 0):
+                raise ValueError(f"mu0 must be >= 0, got mu0={self.mu0}")
+            for j, (m, t) in enumerate(self.prony_terms):
+                if not (math.isfinite(m) and m > 0):
+                    raise ValueError(f"prony_terms[{j}] modulus must be > 0, got {m}")
+                if not (math.isfinite(t) and t > 0):
+                    raise ValueError(f"prony_terms[{j}] tau must be > 0, got {t}")
+        if not (isinstance(self.nu, (int, float)) and -1.0 < self.nu < 0.5):
+            raise ValueError(f"nu must lie in (-1, 0.5), got nu={self.nu}")
+        if not (math.isfinite(self.sigma0)):
+            raise ValueError(f"sigma0 must be finite, got sigma0={self.sigma0}")
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt must be > 0, got dt={self.dt}")
+        if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
+            raise ValueError(f"t_end must be >= dt={self.dt}, got t_end={self.t_end}")
+        if self.t_off is not None and not 0 < self.t_off < self.t_end:
+            raise ValueError(f"t_off must lie in (0, t_end={self.t_end}), got t_off={self.t_off}")
+        if not (isinstance(self.l_step, int) and self.l_step >= 0):
+            raise ValueError(f"l_step must be an integer >= 0, got l_step={self.l_step}")
+        if self.h > min(self.width, self.height):
+            raise ValueError(f"h must not exceed min(width, height), got h={self.h}")
+        if not (isinstance(self.degree, int) and self.degree >= 1):
+            raise ValueError(f"degree must be an integer >= 1, got degree={self.degree}")
+
+    @property
+    def rise(self) -> float:
+        """Duration of the load rise (0 for a jump)."""
+        return self.l_step * self.dt
+
+
+def block_material(p: BlockParams) -> GeneralizedMaxwell:
+    """The generalized-Maxwell law of ``p.model``."""
+    if p.model == "sls":
+        return sls(p.mu0, p.mu1, p.eta1, p.nu)
+    if p.model == "kv":
+        return kelvin_voigt(p.E, p.eta, p.nu)
+    if p.model == "3pf":
+        return fluid3(p.k, p.eta1, p.eta2, p.nu)
+    if p.model == "burgers":
+        return burgers(p.E, p.eta1, p.k, p.eta2, p.nu)
+    return prony(p.mu0, [tuple(t) for t in p.prony_terms], p.nu)
+
+
+def load_history(p: BlockParams) -> TimeFunction:
+    """The load factor f(t): a jump at 0 (and at t_off), or the thesis's L_step ramp."""
+    if p.l_step == 0:
+        return step(0.0, p.t_off)
+    return load_step(0.0, p.t_off, p.dt, p.l_step)
+
+
+def block_scene(p: BlockParams = BlockParams(), material: GeneralizedMaxwell | None = None,
+                density: float = 0.0, outputs: Outputs = Outputs()) -> Scene:
+    """The block scene (``material`` overrides the one of ``p.model``)."""
+    p.validate()
+    return Scene(
+        name="block",
+        geometry=Geometry("rectangle", {"width": p.width, "height": p.height},
+                          MeshSpec(h=p.h, order=1)),
+        material=material if material is not None else block_material(p),
+        loads=(NormalTraction(("top",), p.sigma0, load_history(p), label="σ0"),),
+        constraints=(Symmetry("axis", 0), Symmetry("bottom", 1)),
+        time=TimeGrid(p.t_end, p.dt),
+        density=density,
+        discretization=Discretization(degree=p.degree),
+        outputs=outputs,
+    )
+
+
+def _integrated_compliance(c: Any, t: np.ndarray) -> np.ndarray:
+    """∫_0^t J(s) ds for a :class:`CreepCompliance` (0 for t ≤ 0)."""
+    tp = np.maximum(np.asarray(t, dtype=float), 0.0)
+    out = c.j0 * tp
+    for w, lam in zip(c.weights, c.rates):
+        if lam == 0.0:
+            out = out + 0.5 * w * tp**2
+        else:
+            out = out + w * (tp / lam + np.expm1(-lam * tp) / lam**2)
+    return out
+
+
+def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) -> np.ndarray:
+    """Closed-form ε_zz(t) of the 1D model under the block's load history.
+
+    Step loads use the models' own closed forms (SLS, KV, 3pF; Burgers as Maxwell plus
+    Kelvin–Voigt; Prony via :func:`prony_creep`). The L_step ramp integrates the creep
+    compliance exactly: a load rising linearly over r gives σ0 (I(t) − I(t − r)) / r,
+    I(t) = ∫_0^t J. ``left`` marks instants where the left limit is wanted.
+    """
+    t = np.asarray(t, dtype=float)
+    if left is not None:
+        t = np.where(left, np.nextafter(t, -np.inf), t)
+    m = block_material(p)
+    if p.l_step > 0:
+        c = creep_compliance(PronyParameters(
+            float(m.mu_inf), tuple((float(b.modulus), float(b.tau)) for b in m.branches),
+            float(m.eta_inf)))
+        r = p.rise
+        ramp = lambda t0: (_integrated_compliance(c, t - t0)  # noqa: E731
+                           - _integrated_compliance(c, t - t0 - r)) / r
+        out = ramp(0.0)
+        if p.t_off is not None:
+            out = out - ramp(p.t_off)
+        return p.sigma0 * out
+    s0, toff = p.sigma0, p.t_off
+    if p.model == "sls":
+        out = sls_creep(t, s0, p.mu0, p.mu1, p.eta1, toff)
+    elif p.model == "kv":
+        out = kv_creep(t, s0, p.E, p.eta, toff)
+    elif p.model == "3pf":
+        out = fluid3_creep(t, s0, p.k, p.eta1, p.eta2, toff)
+    else:
+        hist = [(0.0, s0)] + ([(toff, 0.0)] if toff is not None else [])
+        if p.model == "burgers":
+            def J(tt: np.ndarray) -> np.ndarray:
+                tp = np.maximum(tt, 0.0)
+                val = 1.0 / p.E + tp / p.eta1 - np.expm1(-p.k * tp / p.eta2) / p.k
+                return np.where(tt >= 0, val, 0.0)
+            out = sum(ds * J(t - t0) for (t0, ds) in
+                      zip([h[0] for h in hist], np.diff([0.0] + [h[1] for h in hist])))
+        else:
+            out = prony_creep(t, hist, p.mu0, [tuple(x) for x in p.prony_terms])
+    # at the jump instants the closed forms are right-continuous; zero before t = 0
+    return np.where(t < 0, 0.0, out)
+
+
+def run_block(p: BlockParams = BlockParams(), comm: MPI.Comm = MPI.COMM_WORLD,
+              material: GeneralizedMaxwell | None = None, density: float = 0.0,
+              sim_hook: Any = None) -> dict[str, Any]:
+    """Run the block and compare with the closed form.
+
+    Returns:
+        ``t``, ``after_jump``, ``strain_zz``, ``strain_rr``, ``exact`` (lists),
+        ``max_rel_error``, ``lateral_ratio_error`` (max |ε_rr + ν ε_zz| / max |ε_zz|),
+        ``counters`` and ``simulation`` (the Simulation object).
+    """
+    from ..problem import Simulation
+
+    scene = block_scene(p, material, density)
+    sim = Simulation(scene, comm)
+    if sim_hook is not None:
+        sim_hook(sim)
+    top = np.array([[p.width, p.height]])
+    rec: dict[str, list] = {"t": [], "after_jump": [], "strain_zz": [], "strain_rr": []}
+
+    def record(s: Any) -> None:
+        u = s.point_values(top)[0]
+        rec["t"].append(float(s.t))
+        rec["after_jump"].append(bool(s._after_jump))
+        rec["strain_zz"].append(float(u[1] / p.height))
+        rec["strain_rr"].append(float(u[0] / p.width))
+
+    sim.run(record)
+    t = np.array(rec["t"])
+    jumps = set(load_history(p).jumps)
+    left = np.array([(ti in jumps) and not aj for ti, aj in zip(t, rec["after_jump"])])
+    ex = exact_strain(p, t, left)
+    ezz, err_ = np.array(rec["strain_zz"]), np.array(rec["strain_rr"])
+    scale = float(np.max(np.abs(ex)))
+    out: dict[str, Any] = dict(rec)
+    out["exact"] = ex.tolist()
+    out["max_rel_error"] = float(np.max(np.abs(ezz - ex)) / scale)
+    out["lateral_ratio_error"] = float(np.max(np.abs(err_ + p.nu * ezz)) / scale)
+    out["counters"] = sim.counters.as_dict()
+    out["simulation"] = sim
+    return out
+
+
+# ---------------------------------------------------------------------------- CLI
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``python -m dolfinx_cell block``."""
+    d = BlockParams()
+    parser.add_argument("--model", choices=MODELS, default=d.model)
+    for name in ("sigma0", "mu0", "mu1", "eta1", "E", "eta", "k", "eta2", "nu", "dt",
+                 "width", "height", "h"):
+        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float,
+                            default=getattr(d, name), help=f"(default {getattr(d, name)})")
+    parser.add_argument("--t-end", dest="t_end", type=float, default=d.t_end)
+    parser.add_argument("--t-off", dest="t_off", type=float, default=None,
+                        help="unloading time (recovery); default: creep only")
+    parser.add_argument("--l-step", dest="l_step", type=int, default=d.l_step,
+                        help="load rise in steps (thesis: 1; 0 = ideal jump)")
+    parser.add_argument("--degree", type=int, default=d.degree)
+    parser.add_argument("--prony", type=float, nargs="+", default=None, metavar="MU TAU",
+                        help="Prony terms as pairs: mu_1 tau_1 mu_2 tau_2 ...")
+
+
+def params_from_args(args: argparse.Namespace) -> BlockParams:
+    """BlockParams from parsed options (validated)."""
+    kw = {f: getattr(args, f) for f in BlockParams.__dataclass_fields__ if hasattr(args, f)}
+    if getattr(args, "prony", None):
+        vals = list(args.prony)
+        if len(vals) % 2:
+            raise ValueError(f"--prony needs pairs MU TAU, got {len(vals)} numbers")
+        kw["prony_terms"] = tuple(zip(vals[0::2], vals[1::2]))
+    p = BlockParams(**kw)
+    p.validate()
+    return p
+
+
+def main(args: argparse.Namespace) -> dict[str, Any]:
+    """Run the benchmark; the JSON result carries the time series and ``max_rel_error``."""
+    from ..io import check_writable, write_csv, write_json
+
+    p = params_from_args(args)
+    out = getattr(args, "out", None)
+    folder = check_writable(out) if out is not None else None  # fail before solving
+    res = run_block(p)
+    res.pop("simulation")
+    res["params"] = asdict(p)
+    if folder is not None:
+        write_json(folder / "summary.json", res)
+        write_csv(folder / "block.csv", ["t", "strain_zz", "strain_rr", "exact"],
+                  list(zip(res["t"], res["strain_zz"], res["strain_rr"], res["exact"])))
+    return res

@@ -1,0 +1,327 @@
+"""Chapter 5: a neutrophil driven into a tapered micropipette (frictionless rigid cone).
+
+The cell is a half disk in (r, z) of radius ``radius`` (µm) centred at the origin, with
+u_r = 0 on the axis and nothing else holding it: only contact with the conical wall
+stops the rigid axial motion. The taper (half-angle α, entry radius) is placed so that
+the undeformed cell just touches it (first contact). A driving pressure ΔP acts on the
+trailing half (z < 0) pushing in +z: ``dp_initial`` for ``t_hold`` seconds, then, if
+``dp`` differs, a step to ``dp`` held another ``t_hold`` seconds (Fig. 5.4).
+1 dyn/cm² = 0.1 Pa. Units: µm, s, Pa.
+
+Material: Kelvin–Voigt E = 30.3 Pa, η = 407.8 Pa·s, ν = 0.49 (Table 5.1). The temporal
+model lowers E by ``drop_E`` and η by ``drop_eta`` linearly over [0, τ], then holds.
+
+Observables (Fig. 5.5): *displacement*, the trailing edge's (0, −R) axial travel;
+*deformed length* D = 2R + u_z(0, R) − u_z(0, −R); the contact length along the wall;
+the peak contact pressure. Small-strain kinematics: see docs/pipette.md for what that
+means at the large strains of this experiment.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time as _time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from meshes import MeshSpec
+
+from ..contact import ContactError, ContactSettings, ContactSimulation
+from ..fields import Constant, Scaled, TimeFunction, ramp
+from ..loads import NormalTraction, Symmetry
+from ..materials import kelvin_voigt
+from ..obstacles import Cone
+from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
+
+__all__ = ["PipetteParams", "add_arguments", "main", "pipette_scene", "run_pipette"]
+
+DYN_PER_CM2 = 0.1  # Pa
+
+
+@dataclass(frozen=True)
+class PipetteParams:
+    """Parameters of the tapered-micropipette scene (µm, s, Pa; pressures in dyn/cm²)."""
+
+    radius: float = 4.0  # cell radius R (µm)
+    half_angle_deg: float = 2.0  # taper half-angle α (degrees), in (0, 45)
+    entry_radius: float | None = None  # taper radius at its entry (µm); None: = radius
+    E: float = 30.3  # Kelvin–Voigt spring (Pa)
+    eta: float = 407.8  # Kelvin–Voigt dashpot (Pa·s)
+    nu: float = 0.49  # Poisson ratio
+    dp_initial: float = 25.0  # first pressure level (dyn/cm²), held t_hold
+    dp: float = 25.0  # second (final) level (dyn/cm²); = dp_initial: one level only
+    t_hold: float = 30.0  # duration of each level (s)
+    model: str = "passive"  # passive | temporal
+    tau: float = 10.0  # temporal model: duration of the linear drop (s)
+    drop_E: float = 0.5  # temporal model: relative drop of E
+    drop_eta: float = 0.35  # temporal model: relative drop of η
+    contact: str = "lagrange"  # lagrange | penalty
+    penalty: float = 1e3  # penalty factor β: κ = β E / h_surface
+    h: float = 0.8  # interior mesh size (µm)
+    h_surface: float = 0.4  # mesh size at the cell surface (µm)
+    degree: int = 2  # Lagrange degree
+    dt: float = 0.5  # time step (s)
+    dt_min: float = 1e-3  # smallest step after halving (s)
+    max_iterations: int = 50  # active-set / Newton iterations per step
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field, before anything is built."""
+        def pos(name: str) -> None:
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {name}={v}")
+
+        for name in ("radius", "E", "eta", "t_hold", "tau", "h", "h_surface", "dt", "dt_min",
+                     "penalty"):
+            pos(name)
+        if not 0.0 < self.half_angle_deg < 45.0:
+            raise ValueError(f"half_angle must lie in (0, 45) degrees, got {self.half_angle_deg}")
+        if self.entry_radius is not None and self.entry_radius < self.radius:
+            raise ValueError(f"entry_radius={self.entry_radius} is smaller than the cell radius "
+                             f"{self.radius}: the cell cannot start at first contact")
+        if not -1.0 < self.nu < 0.5:
+            raise ValueError(f"nu must lie in (-1, 0.5), got nu={self.nu}")
+        for name in ("dp_initial", "dp"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} (ΔP, dyn/cm²) must be > 0, got {name}={v}")
+        if self.model not in ("passive", "temporal"):
+            raise ValueError(f"model must be 'passive' or 'temporal', got model={self.model!r}")
+        for name in ("drop_E", "drop_eta"):
+            v = getattr(self, name)
+            if not 0.0 <= v < 1.0:
+                raise ValueError(f"{name} must lie in [0, 1), got {name}={v}")
+        if self.contact not in ("lagrange", "penalty"):
+            raise ValueError(f"contact must be 'lagrange' or 'penalty', got {self.contact!r}")
+        if self.h > self.radius or self.h_surface > self.h:
+            raise ValueError(f"need h_surface <= h <= radius, got h={self.h}, "
+                             f"h_surface={self.h_surface}, radius={self.radius}")
+        if self.dt > self.t_hold or self.dt_min > self.dt:
+            raise ValueError(f"need dt_min <= dt <= t_hold, got dt={self.dt}, "
+                             f"dt_min={self.dt_min}, t_hold={self.t_hold}")
+        if not isinstance(self.degree, int) or self.degree not in (1, 2):
+            raise ValueError(f"degree must be 1 or 2, got degree={self.degree}")
+
+    @property
+    def two_levels(self) -> bool:
+        return self.dp != self.dp_initial
+
+    @property
+    def t_end(self) -> float:
+        return 2 * self.t_hold if self.two_levels else self.t_hold
+
+    def cone(self) -> Cone:
+        er = self.radius if self.entry_radius is None else self.entry_radius
+        return Cone.at_first_contact(self.radius, er, self.half_angle_deg)
+
+
+def _pressure_history(p: PipetteParams) -> TimeFunction:
+    ratio = p.dp / p.dp_initial
+    th = p.t_hold
+
+    def f(t: float) -> float:
+        return 0.0 if t < 0 else (1.0 if t < th else ratio)
+
+    bps = (0.0, th) if p.two_levels else (0.0,)
+    return TimeFunction(f, bps, bps, f"ΔP levels {p.dp_initial}->{p.dp} dyn/cm²")
+
+
+def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
+    """The scene of parameters ``p`` (validated first)."""
+    p.validate()
+    if p.model == "temporal":
+        E = Scaled(Constant(p.E), ramp(0.0, p.tau, 1.0, 1.0 - p.drop_E))
+        eta = Scaled(Constant(p.eta), ramp(0.0, p.tau, 1.0, 1.0 - p.drop_eta))
+        mat = kelvin_voigt(E, eta, p.nu)
+    else:
+        mat = kelvin_voigt(p.E, p.eta, p.nu)
+    return Scene(
+        name="pipette",
+        geometry=Geometry("half_disk", {"radius": p.radius},
+                          MeshSpec(h=p.h, h_surface=p.h_surface if p.h_surface < p.h else None,
+                                   refine_width=0.3 * p.radius, order=2)),
+        material=mat,
+        loads=(NormalTraction(("surface_lower",), -p.dp_initial * DYN_PER_CM2,
+                              _pressure_history(p), label="driving pressure ΔP"),),
+        constraints=(Symmetry("axis", 0),),
+        obstacles=(p.cone(),),
+        time=TimeGrid(p.t_end, p.dt),
+        discretization=Discretization(degree=p.degree),
+        outputs=outputs,
+        units="physical",
+    )
+
+
+def contact_settings(p: PipetteParams) -> ContactSettings:
+    return ContactSettings(method=p.contact, boundaries=("surface_lower", "surface_upper"),
+                           penalty=p.penalty * p.E / p.h_surface, length_scale=p.radius,
+                           dt_min=p.dt_min, max_iterations=p.max_iterations)
+
+
+def observe(sim: ContactSimulation, p: PipetteParams) -> dict[str, float]:
+    """Displacement, D, contact length and peak pressure at the current state."""
+    R = p.radius
+    ends = sim.point_values(np.array([[0.0, -R * (1 - 1e-12)], [0.0, R * (1 - 1e-12)]]))
+    d_trail, d_lead = float(ends[0, 1]), float(ends[1, 1])
+    nd = sim.contact_nodes()
+    t = sim.obstacles[0].tangent
+    s = nd["y"][nd["active"]] @ t
+    pr = nd["pressure"][nd["active"]]
+    return {
+        "t": float(sim.t),
+        "dp_dyn_cm2": float(sim._load_constants[0][0].value) * p.dp_initial,
+        "displacement_um": d_trail,
+        "deformed_length_um": 2 * R + d_lead - d_trail,
+        "contact_length_um": float(s.max() - s.min()) if len(s) else 0.0,
+        "max_contact_pressure_pa": float(np.nanmax(pr)) if np.isfinite(pr).any() else 0.0,
+        "max_penetration_um": sim.max_penetration(),
+        "active_nodes": int(nd["active"].sum()),
+    }
+
+
+def _plot(path: Path, shapes: list[tuple[float, np.ndarray]], cone: Cone, R: float) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 3))
+    for t, y in shapes:
+        order = np.argsort(np.arctan2(y[:, 0], y[:, 1] - y[:, 1].mean()))
+        yy = y[order]
+        ax.plot(yy[:, 1], yy[:, 0], ".-", ms=2, label=f"t = {t:g} s")
+        ax.plot(yy[:, 1], -yy[:, 0], ".-", ms=2, color=ax.lines[-1].get_color())
+    zmax = max(float(y[:, 1].max()) for _, y in shapes) + R
+    zz = np.linspace(-R, zmax, 2)
+    rw = np.array([cone.radius_at(z) for z in zz])
+    ax.plot(zz, rw, "k", lw=2)
+    ax.plot(zz, -rw, "k", lw=2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("z (µm)")
+    ax.set_ylabel("r (µm)")
+    ax.legend(fontsize=7)
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def run_pipette(p: PipetteParams, folder: str | None = None,
+                comm: MPI.Comm = MPI.COMM_WORLD) -> dict[str, Any]:
+    """Run the scene; returns the result dict (levels, series, counters, timings).
+
+    With ``folder``: ``pipette.csv``/``pipette.json`` (time series), ``pipette.xdmf``,
+    and ``pipette_shapes.png`` (deformed shapes at the end of each level).
+    On a contact failure below ``dt_min`` the series so far is written and
+    :class:`ContactError` is raised.
+    """
+    from .. import io
+
+    t0 = _time.perf_counter()
+    scene = pipette_scene(p)
+    sim = ContactSimulation(scene, contact_settings(p), comm=comm)
+    series: list[dict[str, float]] = []
+    shapes: list[tuple[float, np.ndarray]] = []
+    levels: list[dict[str, float]] = []
+    ends = [p.t_hold, 2 * p.t_hold] if p.two_levels else [p.t_hold]
+    out = Path(folder) if folder else None
+    xw = None
+    if out is not None:
+        io.check_writable(out, comm)
+        xw = io.XDMFWriter(out / "pipette.xdmf", sim.mesh)
+
+    def record(s: ContactSimulation) -> None:
+        ob = observe(s, p)
+        series.append(ob)
+        if s.t == 0.0 and not shapes:
+            shapes.append((0.0, s.contact_nodes()["y"]))
+        if any(abs(s.t - te) < 1e-9 for te in ends) and not (levels and levels[-1]["t"] == s.t):
+            levels.append({k: ob[k] for k in ("t", "dp_dyn_cm2", "displacement_um",
+                                              "deformed_length_um", "contact_length_um")})
+            shapes.append((s.t, s.contact_nodes()["y"]))
+            if xw is not None:
+                xw.write(s.t, s.u)
+
+    def write_files() -> None:
+        if out is None:
+            return
+        keys = list(series[0].keys())
+        io.write_csv(out / "pipette.csv", keys, [[r[k] for k in keys] for r in series], comm)
+        io.write_json(out / "pipette.json", {"params": asdict(p), "levels": levels,
+                                             "series": series}, comm)
+        if shapes and comm.rank == 0:
+            _plot(out / "pipette_shapes.png", shapes, p.cone(), p.radius)
+
+    try:
+        sim.run(record)
+    except ContactError:
+        write_files()
+        if xw is not None:
+            xw.abandon()
+        raise
+    if xw is not None:
+        xw.close()
+    write_files()
+    return {
+        "params": asdict(p),
+        "levels": levels,
+        "displacement_um": levels[-1]["displacement_um"],
+        "deformed_length_um": levels[-1]["deformed_length_um"],
+        "max_penetration": max(r["max_penetration_um"] for r in series) / p.radius,
+        "newton_iterations_total": sim.stats["newton_iterations"]
+        + sim.stats["active_set_iterations"],
+        "step_cuts": sim.stats["step_cuts"],
+        "num_dofs": sim.num_dofs(),
+        "run_time_s": _time.perf_counter() - t0,
+        "series": series,
+    }
+
+
+# ---------------------------------------------------------------------- CLI
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Scene options of ``python -m dolfinx_cell pipette``."""
+    d = PipetteParams()
+    parser.add_argument("--dp", type=float, default=d.dp,
+                        help="final ΔP in dyn/cm² (25: one level; 50, 75: step at t_hold)")
+    parser.add_argument("--dp-initial", type=float, default=d.dp_initial,
+                        help="first ΔP level in dyn/cm²")
+    parser.add_argument("--model", choices=("passive", "temporal"), default=d.model)
+    parser.add_argument("--tau", type=float, default=d.tau, help="temporal drop duration (s)")
+    parser.add_argument("--contact", choices=("lagrange", "penalty"), default=d.contact)
+    parser.add_argument("--penalty", type=float, default=d.penalty,
+                        help="penalty factor β (κ = β E / h_surface)")
+    parser.add_argument("--half-angle", type=float, default=d.half_angle_deg,
+                        help="taper half-angle (degrees)")
+    parser.add_argument("--radius", type=float, default=d.radius, help="cell radius (µm)")
+    parser.add_argument("--entry-radius", type=float, default=None,
+                        help="taper entry radius (µm, default: the cell radius)")
+    parser.add_argument("--t-hold", type=float, default=d.t_hold, help="level duration (s)")
+    parser.add_argument("--dt", type=float, default=d.dt, help="time step (s)")
+    parser.add_argument("--h", type=float, default=d.h, help="interior mesh size (µm)")
+    parser.add_argument("--h-surface", type=float, default=d.h_surface,
+                        help="surface mesh size (µm)")
+    parser.add_argument("--degree", type=int, default=d.degree, help="Lagrange degree")
+
+
+def params_from_args(args: argparse.Namespace) -> PipetteParams:
+    return replace(PipetteParams(), dp=args.dp, dp_initial=args.dp_initial, model=args.model,
+                   tau=args.tau, contact=args.contact, penalty=args.penalty,
+                   half_angle_deg=args.half_angle, radius=args.radius,
+                   entry_radius=args.entry_radius, t_hold=args.t_hold, dt=args.dt,
+                   h=args.h, h_surface=args.h_surface, degree=args.degree)
+
+
+def main(args: argparse.Namespace) -> dict:
+    """Run from parsed CLI arguments; the result dict is printed by the CLI."""
+    p = params_from_args(args)
+    p.validate()
+    try:
+        return run_pipette(p, getattr(args, "out", None))
+    except ContactError as err:
+        msg = " ".join(str(err).split())
+        raise SystemExit(f"dolfinx_cell: error: {msg}") from None
