@@ -36,10 +36,15 @@ $(VENV)/.installed: pyproject.toml | deps
 
 venv: deps $(VENV)/.installed
 
+# The main job: the validated sphere, the viscoelastic block, the accuracy-cost sweep, and a
+# representative subset of chapters 4 and 5 (the Table 4.2/4.3 fits; the passive pipette).
 run: venv
 	$(PY) -m dolfinx_cell sphere --n 24 --nu 0.49 --out $(OUT)/sphere
-	$(PY) demos/demo_block.py
-	$(PY) demos/demo_accuracy_cost.py
+	DOLFINX_CELL_OUT=$(OUT) $(PY) demos/demo_block.py
+	DOLFINX_CELL_OUT=$(OUT) $(PY) demos/demo_accuracy_cost.py
+	DOLFINX_CELL_OUT=$(OUT) $(PY) demos/demo_stretcher_fig46.py
+	$(PY) -m dolfinx_cell pipette --dp 25 --model passive --out $(OUT)/pipette
+	@echo "results in $(OUT)/ (open the .xdmf files in ParaView)"
 
 test: venv
 	@$(PY) -c "import dolfinx; print('dolfinx', dolfinx.__version__, 'on Debian', open('/etc/debian_version').read().strip())"

@@ -15,6 +15,7 @@ import numpy as np
 from meshes import MeshSpec
 
 from ..analytic.sphere import sphere_solution
+from ..observables import AxisStrains
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import elastic
 from ..scene import Discretization, Geometry, Outputs, Scene
@@ -88,8 +89,7 @@ def sphere_scene(p: SphereParams = SphereParams(), outputs: Outputs = Outputs())
 
 def sphere_strains(sim, radius: float = 1.0) -> tuple[float, float]:
     """(axial, equatorial) strain: u_z at the pole and u_r at the equator over the radius."""
-    vals = sim.point_values(np.array([[0.0, radius], [radius, 0.0]]))
-    return float(vals[0, 1] / radius), float(vals[1, 0] / radius)
+    return AxisStrains(sim, radius)()
 
 
 def analytic_strains(p: SphereParams) -> tuple[float, float]:
