@@ -1,19 +1,33 @@
-"""Mesh and Δt refinement of the remodeling run and of the Fig. 4.9 maps (benchmark).
+# # Optical stretcher: how fine must mesh and time step be?
+#
+# The chapter-4 figures report two observables: the peak axial strain at the end of loading
+# and the maximum of the spring von Mises stress at 2.5 s, with its location. This benchmark
+# refines the mesh size h at fixed Δt and the time step Δt at fixed h for three runs: the
+# remodeling set (Table 4.3, n = 18, 20 % cortex) and the two cells of Fig. 4.9.
+#
+# The thesis reports no such study. The finest setting of each study serves as the
+# reference, so the change of the next-finest row estimates its error (for a sequence
+# converging with order ≥ 1, the error of row i is at most about its change against the
+# reference). The full run takes several minutes; `DOLFINX_CELL_QUICK=1` keeps only two
+# coarse levels per study. Prints tables; writes
+# `$DOLFINX_CELL_OUT/stretcher_convergence/summary.json` (default `results/`).
+# Runs as `python3 demos/demo_stretcher_convergence.py` from any folder, or under `mpirun -n 2`.
 
-For each case, a mesh study at fixed Δt and a Δt study at fixed mesh; each row gives the
-peak axial strain and the spring von Mises maximum at 2.5 s, their relative change
-against the finest setting of the study, and the wall time. The finest setting is the
-reference, so the change of the next-finest row is an estimate of its error (for a
-convergent sequence of order ≥ 1, the error of row i is at most ~ its change against
-the reference). Prints a table; writes ``summary.json``.
-"""
-
-from __future__ import annotations
-
+# +
 from stretcher_common import QUICK, out_dir, say, summary
 
 from dolfinx_cell.scenes.stretcher import StretcherParams, run_stretcher
 
+folder = out_dir("stretcher_convergence")
+# -
+
+# ## The three runs and the refinement levels
+#
+# All use a 2.5 s load, α = 2.5, σ0 = 7.5 Pa and P2 displacements, and take the von Mises map
+# at 2.5 s. h is relative to the radius R; the full studies halve h from 0.2 R to 0.025 R
+# (at Δt = 0.01 s) and Δt from 0.04 s to 0.005 s (at h = 0.1 R).
+
+# +
 CASES = {
     "remodeling": dict(params="table43", t_load=2.5, n=18, cortex=0.2),
     "fig49a": dict(params="table42-2.5s", t_load=2.5, n=24, cortex=0.2),
@@ -23,8 +37,16 @@ if QUICK:
     HS, H_FIX, DTS, DT_FIX = (0.3, 0.15), 0.3, (0.1, 0.05), 0.1
 else:
     HS, H_FIX, DTS, DT_FIX = (0.2, 0.1, 0.05, 0.025), 0.1, (0.04, 0.02, 0.01, 0.005), 0.01
+# -
 
 
+# ## One refinement study
+#
+# `study` runs one case at each value of `key` ("h" or "dt") and records the observables,
+# the number of dofs and steps and the wall time; `d_peak` and `d_vm` are the relative
+# changes against the last (finest) row.
+
+# +
 def study(case: dict, key: str, values: tuple, fixed: dict) -> list[dict]:
     rows = []
     for v in values:
@@ -39,28 +61,34 @@ def study(case: dict, key: str, values: tuple, fixed: dict) -> list[dict]:
         row["d_peak"] = abs(row["peak_strain_axis"] / ref["peak_strain_axis"] - 1)
         row["d_vm"] = abs(row["vm_max"] / ref["vm_max"] - 1)
     return rows
+# -
 
 
-def main() -> dict:
-    folder = out_dir("stretcher_convergence")
-    out: dict = {}
-    for name, case in CASES.items():
-        mesh = study(case, "h", HS, {"dt": DT_FIX})
-        time = study(case, "dt", DTS, {"h": H_FIX})
-        out[name] = {"mesh": mesh, "time": time}
-        for label, rows, key in (("mesh (dt=%g)" % DT_FIX, mesh, "h"),
-                                 ("dt (h=%g)" % H_FIX, time, "dt")):
-            say(f"\n{name}: {label}")
-            say(f"{key:>7s} {'dofs':>6s} {'steps':>5s} {'peak strain':>12s} {'d_peak':>9s} "
-                f"{'vm max':>9s} {'d_vm':>9s} {'rho':>6s} {'theta':>6s} {'time s':>7s}")
-            for r in rows:
-                say(f"{r[key]:7.4g} {r['num_dofs']:6d} {r['steps']:5d} "
-                    f"{r['peak_strain_axis']:12.7f} {r['d_peak']:9.2e} {r['vm_max']:9.5f} "
-                    f"{r['d_vm']:9.2e} {r['vm_max_rho']:6.3f} {r['vm_max_theta_deg']:6.1f} "
-                    f"{r['wall_time']:7.1f}")
-    summary(folder, {"studies": out, "h": HS, "dt": DTS, "h_fixed": H_FIX, "dt_fixed": DT_FIX})
-    return out
+# ## Running the studies
+#
+# What to look for (full run, docs/stretcher.md has the tables): the peak strain reaches
+# 1e-3 relative accuracy at h = 0.05 R, Δt = 0.01 s for all three runs; the Fig. 4.9 runs
+# reach it already at h = 0.1 R, the remodeling run does not (1.5e-3) — its η1 ramp also
+# makes its Δt error larger (observed order ≈ 1.6–1.7). The von Mises maximum, a pointwise
+# maximum over quadrature points, converges more slowly in h. For fig49b (n = 4) the
+# columns ρ, θ of the maximum jump between meshes (a flat plateau), for fig49a they stay
+# just beneath ρc = 0.8 on the axis.
 
-
-if __name__ == "__main__":
-    main()
+# +
+results: dict = {}
+for name, case in CASES.items():
+    mesh = study(case, "h", HS, {"dt": DT_FIX})
+    time = study(case, "dt", DTS, {"h": H_FIX})
+    results[name] = {"mesh": mesh, "time": time}
+    for label, rows, key in (("mesh (dt=%g)" % DT_FIX, mesh, "h"),
+                             ("dt (h=%g)" % H_FIX, time, "dt")):
+        say(f"\n{name}: {label}")
+        say(f"{key:>7s} {'dofs':>6s} {'steps':>5s} {'peak strain':>12s} {'d_peak':>9s} "
+            f"{'vm max':>9s} {'d_vm':>9s} {'rho':>6s} {'theta':>6s} {'time s':>7s}")
+        for r in rows:
+            say(f"{r[key]:7.4g} {r['num_dofs']:6d} {r['steps']:5d} "
+                f"{r['peak_strain_axis']:12.7f} {r['d_peak']:9.2e} {r['vm_max']:9.5f} "
+                f"{r['d_vm']:9.2e} {r['vm_max_rho']:6.3f} {r['vm_max_theta_deg']:6.1f} "
+                f"{r['wall_time']:7.1f}")
+summary(folder, {"studies": results, "h": HS, "dt": DTS, "h_fixed": H_FIX, "dt_fixed": DT_FIX})
+# -

@@ -1,55 +1,45 @@
-"""Fig. 4.4: exponential, linear and logarithmic profile forms at α = 2.5.
+# # Optical stretcher, Fig. 4.4: the shape of the cortex–cytoplasm transition
+#
+# Fig. 4.3 varied the steepness α of the radial profile of the 3pF parameters; Fig. 4.4
+# keeps α = 2.5 and changes its *form*: exponential (eq. 80–83), linear or logarithmic.
+# The thesis reports that the exponential form fits the creep data best, but it does not
+# write the other two forms down. The `linear` and `log` forms here are this package's
+# choice: both equal the exponential at ρ = 0 and at ρc, so only the path between differs
+# (see `RadialProfile` and docs/stretcher.md).
+#
+# Run it with `python3 demos/demo_stretcher_fig44.py` (from any folder) or under
+# `mpirun -n 2`. Outputs: `$DOLFINX_CELL_OUT/stretcher_fig44/` (default `results/`),
+# `fig44.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` for a coarse, fast run.
 
-Table 4.2 (2.5 s fit), 2.5 s load, n = 18, 20 % cortex, exponential profile.
-Run: ``python demos/demo_stretcher_fig44.py`` (``DOLFINX_CELL_QUICK=1`` for a coarse run).
-"""
+# +
+from stretcher_common import base_params, out_dir, plot_sweep_with_profiles, summary, sweep
 
-from __future__ import annotations
-
-import numpy as np
-from stretcher_common import base_params, out_dir, plot_curves, say, summary
-
-from dolfinx_cell.fields import RadialProfile
-from dolfinx_cell.scenes.stretcher import PARAMETER_SETS, run_stretcher
-
+folder = out_dir("stretcher_fig44")
 FORMS = ("exp", "linear", "log")
+# -
 
+# ## The three forms
+#
+# The same setting as Fig. 4.3: Table 4.2 parameters of the 2.5 s fit, 20 % cortex,
+# σ0 = 7.5 Pa with n = 18 for 2.5 s, 6 s in total, α = 2.5.
 
-def profiles(fig, p, key: str, idx: int, label: str, panel: int, values) -> None:
-    ax = fig.add_subplot(1, 3, panel)
-    rho = np.linspace(0, 1, 201)
-    ps = PARAMETER_SETS[p.params]
-    for v in values:
-        prof = RadialProfile(ps["cortex"][idx], ps["cyto"][idx], p.rho_c, **{key: v}) \
-            if key == "alpha" else RadialProfile(ps["cortex"][idx], ps["cyto"][idx], p.rho_c,
-                                                 p.alpha, v)
-        ax.plot(rho, prof.evaluate(rho), label=f"{key}={v}")
-    ax.set_xlabel("ρ")
-    ax.set_ylabel(label)
+# +
+cases = [(form, {"profile": form},
+          base_params(profile=form, params="table42-2.5s", t_load=2.5, n=18))
+         for form in FORMS]
+rows, curves = sweep(cases)
+# -
 
+# ## The figure and the summary
+#
+# Left: axial strain against time; middle and right: k(ρ) and η1(ρ) of each form. In the
+# full run the peak strains are 0.0289 (exp), 0.0258 (linear) and 0.0269 (log): the form
+# changes the peak by about 11 %, less than α does (Fig. 4.3). The exponential form leaves
+# the most of the interior near the soft cytoplasmic k and so strains most. Which form
+# fits best is the thesis's claim about its data and cannot be checked without them.
 
-def main() -> dict:
-    folder = out_dir("stretcher_fig44")
-    rows, curves = [], []
-    for a in FORMS:
-        p = base_params(profile=a, params="table42-2.5s", t_load=2.5, n=18)
-        r = run_stretcher(p)
-        rows.append({"profile": a, "peak_strain_axis": r["peak_strain_axis"],
-                     "residual_strain_axis": r["residual_strain_axis"],
-                     "wall_time": r["wall_time"]})
-        curves.append((a, r["times"], r["strain_axis"]))
-        say(f"profile={a:7s}  peak={r['peak_strain_axis']:.5f}  "
-            f"residual={r['residual_strain_axis']:.5f}  ({r['wall_time']:.1f} s)")
-
-    def extra(fig):
-        profiles(fig, p, "profile", 0, "k (Pa)", 2, FORMS)
-        profiles(fig, p, "profile", 1, "η1 (Pa s)", 3, FORMS)
-
-    plot_curves(folder / "fig44.png", curves, extra=extra)
-    out = {"figure": "4.4", "params": "table42-2.5s", "n": 18, "t_load": 2.5, "rows": rows}
-    summary(folder, out)
-    return out
-
-
-if __name__ == "__main__":
-    main()
+# +
+plot_sweep_with_profiles(folder / "fig44.png", curves, cases[-1][2], "profile", FORMS)
+summary(folder, {"figure": "4.4", "params": "table42-2.5s", "n": 18, "t_load": 2.5,
+                 "rows": rows})
+# -

@@ -1,34 +1,55 @@
-"""Table 4.2 / Fig. 4.6: the separate fits and the remodeling model under 0.2 s and 2.5 s loads.
+# # Optical stretcher, Table 4.2 / Fig. 4.6: separate fits against the remodeling model
+#
+# The fibroblasts were stretched for 0.2 s and for 2.5 s. Fitted separately (Table 4.2),
+# the two experiments need very different cortical viscosities η1: 60 Pa·s for the short
+# load, 1500 Pa·s for the long one. The thesis reads this as active remodeling of the
+# cytoskeleton under load and proposes one set (Table 4.3, eq. 85) in which η1 ramps
+# linearly from 150 to 3000 Pa·s in the cortex (300 to 6000 in the cytoplasm) between
+# τ1 = 0.2 s and τ1 + τ2 = 0.4 s after loading starts. Fig. 4.6 claims that this single
+# set fits both loadings.
+#
+# This demo runs the four combinations — each separate fit under its own load, and the
+# remodeling set under both — and plots the strain along the laser axis.
+#
+# Run it with `python3 demos/demo_stretcher_fig46.py` (from any folder) or under
+# `mpirun -n 2`. Outputs: `$DOLFINX_CELL_OUT/stretcher_fig46/` (default `results/`),
+# `fig46.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` for a coarse, fast run.
 
-n = 18, 20 % cortex, α = 2.5, exponential profile, 6 s in total.
-"""
+# +
+from stretcher_common import base_params, out_dir, plot_curves, say, summary, sweep
 
-from __future__ import annotations
-
-from stretcher_common import base_params, out_dir, plot_curves, say, summary
-
-from dolfinx_cell.scenes.stretcher import run_stretcher
-
+folder = out_dir("stretcher_fig46")
 CASES = (("table42-0.2s", 0.2), ("table43", 0.2), ("table42-2.5s", 2.5), ("table43", 2.5))
+# -
 
+# ## The four runs
+#
+# All share n = 18, a 20 % cortex, α = 2.5 with the exponential profile, σ0 = 7.5 Pa and
+# 6 s in total. Printed: the peak axial strain and when it occurs (the end of loading),
+# and the residual strain at 6 s.
 
-def main() -> dict:
-    folder = out_dir("stretcher_fig46")
-    rows, curves = [], []
-    for params, t_load in CASES:
-        r = run_stretcher(base_params(params=params, t_load=t_load))
-        rows.append({"params": params, "t_load": t_load, "peak_strain_axis": r["peak_strain_axis"],
-                     "t_peak": r["t_peak"], "residual_strain_axis": r["residual_strain_axis"],
-                     "wall_time": r["wall_time"]})
-        curves.append((f"{params}, {t_load:g} s load", r["times"], r["strain_axis"]))
-        say(f"{params:13s} t_load={t_load:3.1f}  peak={r['peak_strain_axis']:.5f} at "
-            f"{r['t_peak']:.2f} s  residual={r['residual_strain_axis']:.5f}  "
-            f"({r['wall_time']:.1f} s)")
-    plot_curves(folder / "fig46.png", curves)
-    out = {"figure": "4.6", "n": 18, "sigma0": base_params().sigma0, "rows": rows}
-    summary(folder, out)
-    return out
+# +
+cases = [(f"{params}, {t_load:g} s load", {"params": params, "t_load": t_load},
+          base_params(params=params, t_load=t_load)) for params, t_load in CASES]
+rows, curves = sweep(cases, keys=("peak_strain_axis", "t_peak", "residual_strain_axis",
+                                  "wall_time"))
+# -
 
+# ## The figure, and where the thesis and these results disagree
+#
+# The separate Table 4.2 fits reproduce their experiments by construction, so they stand in
+# for the data here. In the full run their peaks are 0.0234 (0.2 s load) and 0.0289 (2.5 s
+# load): a ratio of 1.23. The remodeling set gives 0.0174 and 0.0313: a ratio of 1.80.
+# Strains are linear in σ0, so no common σ0 can make the Table 4.3 set match both: at the
+# same σ0 and n it is 26 % too low at 0.2 s or 8 % too high at 2.5 s — unless the two
+# experiments used different stresses or n, which the thesis does not say. Compare the
+# ratios printed by this cell, not the absolute values (σ0 = 7.5 Pa is our choice).
 
-if __name__ == "__main__":
-    main()
+# +
+peak = {(r["params"], r["t_load"]): r["peak_strain_axis"] for r in rows}
+say(f"2.5 s / 0.2 s peak ratio: separate fits "
+    f"{peak['table42-2.5s', 2.5] / peak['table42-0.2s', 0.2]:.2f}, remodeling set "
+    f"{peak['table43', 2.5] / peak['table43', 0.2]:.2f}")
+plot_curves(folder / "fig46.png", curves)
+summary(folder, {"figure": "4.6", "n": 18, "sigma0": base_params().sigma0, "rows": rows})
+# -

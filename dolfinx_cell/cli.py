@@ -66,7 +66,9 @@ def _load(scene: str) -> Any:
         mod = importlib.import_module(module)
     except ModuleNotFoundError as exc:
         if exc.name is not None and module.startswith(exc.name):
-            raise UsageError(f"scene '{scene}' is not available: module {module} is missing")
+            raise UsageError(
+                f"scene '{scene}' is not available: module {module} is missing"
+            ) from None
         raise
     for attr in ("add_arguments", "main"):
         if not hasattr(mod, attr):

@@ -35,7 +35,9 @@ from mpi4py import MPI
 from . import compat
 from .kinematics import von_mises
 
-__all__ = ["XDMFWriter", "check_writable", "geometry_degree", "write_csv", "write_json", "write_text"]
+__all__ = [
+    "XDMFWriter", "check_writable", "geometry_degree", "write_csv", "write_json", "write_text",
+]
 
 
 def check_writable(folder: str | os.PathLike, comm: MPI.Comm = MPI.COMM_WORLD) -> Path:

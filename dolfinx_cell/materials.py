@@ -87,7 +87,9 @@ class GeneralizedMaxwell:
         for i, b in enumerate(self.branches):
             b.validate(i)
         if _is_zero(self.mu_inf) and not self.branches and _is_zero(self.eta_inf):
-            raise ValueError("the material has no stiffness: mu_inf, branches and eta_inf are all 0")
+            raise ValueError(
+                "the material has no stiffness: mu_inf, branches and eta_inf are all 0"
+            )
 
     @property
     def has_history(self) -> bool:

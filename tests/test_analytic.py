@@ -24,8 +24,18 @@ from numpy.polynomial import legendre as npleg
 from scipy.integrate import solve_ivp
 
 from dolfinx_cell.analytic import (  # noqa: I001
-    CreepCompliance, PronyParameters, SphereSolution, cos_power_legendre, creep_compliance,
-    fluid3_as_prony, fluid3_creep, kv_as_prony, kv_creep, prony_creep, sls_as_prony, sls_creep,
+    CreepCompliance,
+    PronyParameters,
+    SphereSolution,
+    cos_power_legendre,
+    creep_compliance,
+    fluid3_as_prony,
+    fluid3_creep,
+    kv_as_prony,
+    kv_creep,
+    prony_creep,
+    sls_as_prony,
+    sls_creep,
     sphere_solution,
 )
 

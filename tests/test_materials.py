@@ -9,7 +9,14 @@ import pytest
 
 from dolfinx_cell.analytic.creep import fluid3_creep, kv_creep, prony_creep, sls_creep
 from dolfinx_cell.materials import (
-    GeneralizedMaxwell, burgers, elastic, fluid3, kelvin_voigt, prony, sls, thesis_emulation,
+    GeneralizedMaxwell,
+    burgers,
+    elastic,
+    fluid3,
+    kelvin_voigt,
+    prony,
+    sls,
+    thesis_emulation,
 )
 from dolfinx_cell.series import ConditioningWarning, in_series, operational_modulus
 

@@ -69,12 +69,12 @@ def test_p2_convergence_orders():
         sol = sphere_solution(p.n, p.nu, sigma0=p.sigma0, G=p.G, r0=p.radius)
         # the exact field in P4 (its interpolation error, O(h^5), is negligible here)
         ue = fem.Function(compat.create_vector_space(sim.mesh, "Lagrange", 4))
-        ue.interpolate(lambda x: np.vstack(sol.displacement_rz(x[0], x[1])))
+        ue.interpolate(lambda x, sol=sol: np.vstack(sol.displacement_rz(x[0], x[1])))
         w = 2.0 * np.pi * ufl.SpatialCoordinate(sim.mesh)[0]
         dx = ufl.Measure("dx", domain=sim.mesh, metadata={"quadrature_degree": 10})
         e = sim.u - ue
 
-        def integral(form):
+        def integral(form, sim=sim, w=w, dx=dx):
             return sim.comm.allreduce(fem.assemble_scalar(fem.form(form * w * dx)), op=MPI.SUM)
 
         l2.append(np.sqrt(integral(ufl.inner(e, e)) / integral(ufl.inner(ue, ue))))

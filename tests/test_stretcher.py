@@ -148,7 +148,7 @@ def test_homogeneous_3pf_is_elastic_sphere_times_creep(unit_elastic, homogeneous
 def test_spring_von_mises_is_elastic_times_kv_creep(unit_elastic, homogeneous_runs):
     """The 3pF spring stress is s = k ε_KV = σ_el (1 − e^{−k t/η2}) under a step load."""
     expected = 1.0 - np.exp(-K * HOMOG.t_load / ETA2)
-    for dt, res in homogeneous_runs.items():
+    for res in homogeneous_runs.values():
         assert abs(res["vm_max"] / unit_elastic["vm_max"] - expected) < 1e-3
         # the ratio is uniform in space, so the maximum sits at the same quadrature point
         assert res["vm_max_rho"] == pytest.approx(unit_elastic["vm_max_rho"], abs=1e-12)

@@ -15,9 +15,9 @@ import numpy as np
 from meshes import MeshSpec
 
 from ..analytic.sphere import sphere_solution
-from ..observables import AxisStrains
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import elastic
+from ..observables import AxisStrains
 from ..scene import Discretization, Geometry, Outputs, Scene
 
 __all__ = [
@@ -180,7 +180,8 @@ def run_sphere(p: SphereParams, comm=None, out=None, body=None) -> dict:
 def add_arguments(parser) -> None:
     """The sphere's command-line options (``python -m dolfinx_cell sphere --help``)."""
     d = SphereParams()
-    parser.add_argument("--n", type=int, default=d.n, help=f"even exponent of cosⁿθ (default {d.n})")
+    parser.add_argument("--n", type=int, default=d.n,
+                        help=f"even exponent of cosⁿθ (default {d.n})")
     parser.add_argument("--nu", type=float, default=d.nu, help=f"Poisson ratio (default {d.nu})")
     parser.add_argument("--E", type=float, default=None,
                         help="Young's modulus (default: shear modulus G = 1)")
