@@ -19,7 +19,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from dolfinx_cell.scenes.pipette import PipetteParams, run_pipette
+from dolfinx_cell.scenes.pipette import PipetteParams, ValidityStop, run_pipette
 
 EXP = {"disp": {25: 35.12, 50: 43.7, 75: 48.7}, "D": {25: 13.0, 50: 15.5, 75: 17.7}}
 THESIS = {  # Tables 5.2–5.4
@@ -30,13 +30,31 @@ THESIS = {  # Tables 5.2–5.4
 }
 
 
-def levels(base: PipetteParams) -> dict[int, tuple[float, float]]:
-    """{ΔP: (displacement, D)} at the end of each level, from the 50 and 75 runs."""
-    out: dict[int, tuple[float, float]] = {}
+def levels(base: PipetteParams, runs: list | None = None) -> dict[int, dict]:
+    """{ΔP: level} at the end of each level, from the 50 and 75 runs.
+
+    A level is {"disp", "D", "valid", "max_strain"}, or {"stopped": reason, "t": time} when
+    the run stopped (inversion or apex) before the level's end. ``runs`` collects the
+    validity summary of every run.
+    """
+    out: dict[int, dict] = {}
     for dp in (50.0, 75.0):
-        r = run_pipette(replace(base, dp=dp))
+        try:
+            r = run_pipette(replace(base, dp=dp))
+        except ValidityStop as stop:
+            r = stop.result
         for lv in r["levels"]:
-            out[int(round(lv["dp_dyn_cm2"]))] = (lv["displacement_um"], lv["deformed_length_um"])
+            out[int(round(lv["dp_dyn_cm2"]))] = {
+                "disp": lv["displacement_um"], "D": lv["deformed_length_um"],
+                "valid": lv["small_strain_valid"], "max_strain": lv["max_strain"]}
+        if r["stopped"]:
+            why = "inverted" if "inverted" in r["stopped"] else "past the apex"
+            out[int(dp)] = {"stopped": why, "t": r["series"][-1]["t"]}
+        if runs is not None:
+            runs.append({"model": base.model, "tau": base.tau, "alpha": base.half_angle_deg,
+                         "dp": dp, "max_strain": r["max_strain"],
+                         "exceeded_at": r["strain_limit_exceeded_at_s"],
+                         "stopped": r["stopped"], "run_time_s": r["run_time_s"]})
     return out
 
 
@@ -44,37 +62,60 @@ def pct(a: float, b: float) -> str:
     return f"{100 * (a / b - 1):+.1f} %"
 
 
-def table(title: str, cols: dict[str, dict[int, tuple[float, float]]], thesis: dict) -> str:
+def cell(lv: dict, key: str, exp: float | None = None) -> str:
+    """'value | err' (err only with ``exp``); † marks a result outside small strain."""
+    if "stopped" in lv:
+        txt = f"stopped, {lv['stopped']} at t = {lv['t']:g} s"
+        return txt + (" | —" if exp is not None else "")
+    v = lv[key]
+    txt = f"{v:.2f}" + ("" if lv["valid"] else " †")
+    return txt + (f" | {pct(v, exp)}" if exp is not None else "")
+
+
+def table(title: str, cols: dict[str, dict[int, dict]], thesis: dict) -> str:
     lines = [f"### {title}", ""]
-    for q, k in (("displacement (µm)", 0), ("deformed length D (µm)", 1)):
-        key = "disp" if k == 0 else "D"
+    for q, key in (("displacement (µm)", "disp"), ("deformed length D (µm)", "D")):
         hdr = "| ΔP | experiment | " + " | ".join(
             f"{c} | err | thesis {c} | err" for c in cols) + " |"
         lines += [f"**{q}**", "", hdr, "|" + "---|" * (2 + 4 * len(cols))]
         for dp in (25, 50, 75):
             e = EXP[key][dp]
             row = f"| {dp} | {e:.2f} | "
-            row += " | ".join(f"{v[dp][k]:.2f} | {pct(v[dp][k], e)} | {thesis[c][key][dp]:.2f} | "
+            row += " | ".join(f"{cell(v[dp], key, e)} | {thesis[c][key][dp]:.2f} | "
                               f"{pct(thesis[c][key][dp], e)}" for c, v in cols.items())
             lines.append(row + " |")
         lines.append("")
+    lines.append("† the largest principal strain exceeded the small-strain limit 0.1 before "
+                 "the end of the level: exact for the small-strain model, not a prediction.")
+    lines.append("")
     return "\n".join(lines)
 
 
 def main() -> None:
     comm = MPI.COMM_WORLD
     quick = os.environ.get("DOLFINX_CELL_QUICK") == "1"
-    out = Path(os.environ.get("DOLFINX_CELL_OUT", "out/pipette"))
+    out = Path(os.environ.get("DOLFINX_CELL_OUT", "results"))
     base = PipetteParams(dt=2.0, h=1.2, h_surface=0.6) if quick else PipetteParams()
     t0 = time.perf_counter()
     res: dict = {"params": base.__dict__.copy(), "quick": quick}
-    run_pipette(replace(base, dp=75.0), str(out / "run_dp75"), comm)
-    res["passive"] = levels(base)
+    runs: list = []
+    try:
+        run_pipette(replace(base, dp=75.0), str(out / "run_dp75"), comm)
+    except ValidityStop:
+        pass  # its files are written up to the stop
+    res["passive"] = levels(base, runs)
     taus = (10.0,) if quick else (10.0, 15.0, 20.0)
     for tau in taus:
-        res[tau] = levels(replace(base, model="temporal", tau=tau))
+        res[tau] = levels(replace(base, model="temporal", tau=tau), runs)
     angles = (1.5, 2.0, 3.0) if quick else (1.5, 2.0, 2.5, 3.0, 4.0)
-    res["half_angle"] = {a: levels(replace(base, half_angle_deg=a)) for a in angles}
+    res["half_angle"] = {a: levels(replace(base, half_angle_deg=a), runs) for a in angles}
+    res["runs"] = runs
+    pen = run_pipette(replace(base, contact="penalty"))  # passive, 25 dyn/cm² only
+    lag = run_pipette(base)
+    res["penalty_25"] = {m: {"disp": r["displacement_um"], "D": r["deformed_length_um"],
+                             "max_penetration": r["max_penetration"],
+                             "run_time_s": r["run_time_s"]}
+                         for m, r in (("lagrange", lag), ("penalty", pen))}
     res["run_time_s"] = time.perf_counter() - t0
     if comm.rank != 0:
         return
@@ -87,8 +128,23 @@ def main() -> None:
     md += ["### Half-angle sensitivity (passive model)", "",
            "| α (°) | disp 25 | disp 50 | disp 75 | D 25 | D 50 | D 75 |", "|---|---|---|---|---|---|---|"]
     for a, v in res["half_angle"].items():
-        md.append(f"| {a} | " + " | ".join(f"{v[dp][0]:.2f}" for dp in (25, 50, 75)) + " | "
-                  + " | ".join(f"{v[dp][1]:.2f}" for dp in (25, 50, 75)) + " |")
+        md.append(f"| {a} | " + " | ".join(cell(v[dp], "disp") for dp in (25, 50, 75)) + " | "
+                  + " | ".join(cell(v[dp], "D") for dp in (25, 50, 75)) + " |")
+    md += ["", "### Validity per run (limit: max principal |ε| ≤ 0.1)", "",
+           "| model | τ | α (°) | final ΔP | max |ε| | limit first exceeded (s) | stopped | "
+           "run time (s) |", "|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        tau = f"{r['tau']:g}" if r["model"] == "temporal" else "—"
+        exc = "—" if r["exceeded_at"] is None else f"{r['exceeded_at']:g}"
+        md.append(f"| {r['model']} | {tau} | {r['alpha']:g} | {r['dp']:g} | "
+                  f"{r['max_strain']:.3g} | {exc} | {r['stopped'] or '—'} | "
+                  f"{r['run_time_s']:.1f} |")
+    md += ["", "### Penalty vs multipliers (passive, ΔP = 25 dyn/cm², t = 30 s)", "",
+           "| method | displacement (µm) | D (µm) | max penetration / R | run time (s) |",
+           "|---|---|---|---|---|"]
+    for m, v in res["penalty_25"].items():
+        md.append(f"| {m} | {v['disp']:.3f} | {v['D']:.3f} | {v['max_penetration']:.2e} | "
+                  f"{v['run_time_s']:.1f} |")
     out.mkdir(parents=True, exist_ok=True)
     text = "\n".join(md) + "\n"
     tmp = out / "tables.md.tmp"

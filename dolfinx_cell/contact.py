@@ -1,50 +1,33 @@
-"""Frictionless contact of the body with rigid walls: penalty and Lagrange multipliers.
+"""Frictionless contact of the body with rigid walls: Lagrange multipliers (and penalty).
 
 :class:`ContactSimulation` is a :class:`~dolfinx_cell.problem.Simulation` whose step
-solve honours the scene's obstacles (:mod:`dolfinx_cell.obstacles`). The step's
-balance without contact is the linear system K u = f of the parent (K assembled with
-the symmetry conditions). The gap of a boundary point is g = n · (x + u − p), measured
+solve honours the scene's obstacles (:mod:`dolfinx_cell.obstacles`). Without contact the
+step is K u = f (K with the symmetry conditions). The gap g = n · (x + u − p) is measured
 in the current configuration; for the straight walls used here it is affine in u.
+``method="penalty"`` builds :class:`dolfinx_cell.penalty.PenaltySimulation` instead.
 
-Penalty (``method="penalty"``). The residual adds the UFL term on the potential
-contact boundary Γc
+Multipliers: node-wise g_i ≥ 0 on the nodes of Γc, λ_i ≥ 0 (nodal force along n), λ_i g_i
+= 0, by the primal–dual active-set (semi-smooth Newton) method: for the active set 𝒜
+solve K u = f + Σ_𝒜 λ_i n_i with n_i · u_i = −g_i(x_i) exactly; then 𝒜 ← {i ∈ 𝒜: λ_i > 0}
+∪ {i ∉ 𝒜: g_i < −tol}; repeat until 𝒜 is stable on every rank. Nodes enter and leave;
+no projection is applied.
 
-    R(u; v) = K u − f − ∫_Γc κ ⟨−g(x + u)⟩₊ (n · v) 2πr ds,
+*Reduction (instead of a saddle-point system).* Each constraint involves the two dofs of
+one node, so the multipliers are eliminated exactly by a node-wise rotation u = T ũ to
+(normal, tangent) components at the active nodes: ũ_n becomes a Dirichlet value of
+Tᵀ K T ũ = Tᵀ f and ũ_t stays free (frictionless). This null-space method keeps the
+matrix symmetric positive definite once contact removes the rigid mode, so plain LU
+(MUMPS) works without pivoting on an indefinite system; λ_i = n_i · (K u − f)_i
+afterwards. T is block diagonal per node, so each row lives on the owning rank; the
+owner alone decides its nodes (ghosts never counted twice), the stop test is a global
+reduction. Axis nodes keep u_r = 0 and impose n_z u_z = −g_i instead.
 
-solved by Newton's method with the exact (generalised) Jacobian
-K + ∫_Γc κ H(−g) (n · du)(n · v) 2πr ds; the residual is piecewise linear, so Newton
-ends when the penetrating set stops changing. The contact pressure is κ ⟨−g⟩₊ and a
-penetration of order p/κ remains; it is reported.
+A body held only by contact has a singular K along the axis; when no node is active the
+method starts from the node of least gap (where the body pushed to the wall first
+touches). This adds no stiffness and does not change the equations.
 
-Lagrange multipliers (``method="lagrange"``). Node-wise non-penetration g_i ≥ 0 on the
-nodes of Γc, with multipliers λ_i ≥ 0 (the nodal contact force along n) and
-complementarity, solved by the primal–dual active-set method (a semi-smooth Newton
-method): for the current active set 𝒜, solve K u = f + Σ_𝒜 λ_i n_i with n_i · u_i =
-−g_i(x_i) exactly; then 𝒜 ← {i ∈ 𝒜: λ_i > 0} ∪ {i ∉ 𝒜: g_i < −tol}; repeat until 𝒜
-is stable on every rank. Nodes can enter and leave. No projection is ever applied.
-
-*Reduction used (instead of a saddle-point system).* Each constraint involves the two
-dofs of one node, so the multipliers are eliminated exactly by a node-wise rotation
-u = T ũ into (normal, tangent) components at the active nodes: ũ_n becomes a
-Dirichlet value −g_i(x_i) of the rotated system Tᵀ K T ũ = Tᵀ f, and ũ_t stays free
-(frictionless sliding). This is the null-space method: the reduced matrix is symmetric
-positive definite as soon as the contact removes the rigid mode, a plain LU (MUMPS)
-factorizes it, and no indefinite saddle-point solve or pivoting is needed. The
-multipliers are recovered afterwards as λ_i = n_i · (K u − f)_i. T is block diagonal
-with one 2×2 block per node, so every row lives on the rank that owns the node; all
-active-set decisions are made by the owner on owned nodes only (ghosts are never
-counted twice), and the stop test is a global reduction. Nodes whose u_r is fixed by
-the axis condition keep u_r = 0 and impose n_z u_z = −g_i instead.
-
-A body held only by contact (the neutrophil) has a singular K in the axial direction.
-The multiplier method starts, when no node is active, from the node of least gap (the
-body, pushed towards the wall, first touches there); the penalty method starts Newton
-from the rigid axial translation that brings the nearest node onto the wall. Neither
-adds stiffness or changes the equations.
-
-Robustness: a failed step (Newton or active set not converged, or a singular system)
-is halved and retried down to ``dt_min``; below it :class:`ContactError` names the time
-and the residual.
+Robustness: a failed step (active set or Newton not settled, singular system) is halved
+down to ``dt_min``; below it :class:`ContactError` names the time and the residual.
 """
 
 from __future__ import annotations
@@ -103,7 +86,8 @@ class ContactSettings:
             raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
 
 
-def _lu(comm: MPI.Comm, A: Any) -> Any:
+def lu_ksp(comm: MPI.Comm, A: Any) -> Any:
+    """A direct (LU) KSP on ``A``; the caller destroys it."""
     ksp = PETSc.KSP().create(comm)
     ksp.setOperators(A)
     ksp.setType("preonly")
@@ -125,6 +109,15 @@ class ContactSimulation(Simulation):
 
     accepts_obstacles = True
 
+    def __new__(cls, scene: Scene, contact: ContactSettings, *args: Any,
+                **kwargs: Any) -> ContactSimulation:
+        # ContactSimulation(scene, settings) with method "penalty" builds the penalty solver.
+        if cls is ContactSimulation and getattr(contact, "method", None) == "penalty":
+            from .penalty import PenaltySimulation
+
+            cls = PenaltySimulation
+        return object.__new__(cls)
+
     def __init__(self, scene: Scene, contact: ContactSettings,
                  comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
         contact.validate()
@@ -145,7 +138,6 @@ class ContactSimulation(Simulation):
         facets = np.unique(np.concatenate([self._facets(b) for b in c.boundaries]))
         nodes = fem.locate_dofs_topological(V, fdim, facets)
         im = V.dofmap.index_map
-        self._n_owned = im.size_local
         nodes = np.sort(nodes[nodes < im.size_local]).astype(np.int32)
         fixed = np.zeros((im.size_local + im.num_ghosts, 2), dtype=bool)
         for con in self.scene.constraints:
@@ -161,7 +153,6 @@ class ContactSimulation(Simulation):
         self._act = np.zeros(m, dtype=bool)
         self._obs = np.zeros(m, dtype=np.int32)
         self._lam = np.zeros(m)
-        self._free_axial = not any(con.component == 1 for con in self.scene.constraints)
         # lumped boundary weights ∫_Γc φ_i 2πr ds (to turn nodal forces into pressures)
         v = ufl.TestFunction(V)
         ids = tuple(self.body.facets[b] for b in c.boundaries)
@@ -171,26 +162,10 @@ class ContactSimulation(Simulation):
         self._mass = wv.getArray().reshape(-1, 2)[self._cn, 0].copy()
         wv.destroy()
         self._f = self.solver.b.duplicate()
-        if c.method == "penalty":
-            self._build_penalty()
+        self._build_method()
 
-    def _build_penalty(self) -> None:
-        kappa = fem.Constant(self.mesh, PETSc.ScalarType(self.contact.penalty))
-        self._kappa = kappa
-        x = ufl.SpatialCoordinate(self.mesh)
-        u, v, du = self.u, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
-        y = x + u
-        w = self.kin.weight()
-        F, J = 0, 0
-        for ob in self.obstacles:
-            n = ufl.as_vector([float(ob.normal[0]), float(ob.normal[1])])
-            g = ob.gap(y)
-            F = F - kappa * ufl.max_value(-g, 0.0) * ufl.dot(n, v) * w * self.ds_c
-            J = J + kappa * ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) \
-                * ufl.dot(n, du) * ufl.dot(n, v) * w * self.ds_c
-        self._Fc, self._Jc = fem.form(F), fem.form(J)
-        self._Kc = fem_petsc.create_matrix(self._Jc)
-        self._rc = fem_petsc.create_vector(self._Fc)
+    def _build_method(self) -> None:
+        """Method-specific set-up (none for the multipliers)."""
 
     # ------------------------------------------------------------------ node data
     def _node_u(self) -> np.ndarray:
@@ -202,14 +177,6 @@ class ContactSimulation(Simulation):
         gs = np.array([ob.gap(y) for ob in self.obstacles]).reshape(len(self.obstacles), -1)
         k = np.argmin(gs, axis=0) if len(y) else np.zeros(0, dtype=int)
         return gs[k, np.arange(len(y))], k.astype(np.int32)
-
-    def _gap_of(self, k: np.ndarray) -> np.ndarray:
-        y = self._X + self._node_u()
-        out = np.empty(len(y))
-        for j, ob in enumerate(self.obstacles):
-            sel = k == j
-            out[sel] = ob.gap(y[sel])
-        return out
 
     def _normals(self, k: np.ndarray) -> np.ndarray:
         return np.array([ob.normal for ob in self.obstacles])[k].reshape(-1, 2)
@@ -252,11 +219,12 @@ class ContactSimulation(Simulation):
             self.step(t_new, after_jump)
 
     def _solve_step(self, t_new: float, dt: float) -> None:
-        if self.contact.method == "penalty":
-            self._solve_penalty()
-        else:
-            self._solve_lagrange()
+        self._solve_contact()
         self._finish_step()
+
+    def _solve_contact(self) -> None:
+        """Solve the step's contact problem into ``self.u`` (multipliers here)."""
+        self._solve_lagrange()
 
     # ------------------------------------------------------------------ multipliers
     def _solve_lagrange(self) -> None:
@@ -348,7 +316,7 @@ class ContactSimulation(Simulation):
         xv.setValues(rows.astype(PETSc.IntType), vals)
         xv.assemble()
         Kt.zeroRowsColumns(rows.astype(PETSc.IntType), 1.0, xv, bt)
-        ksp = _lu(self.comm, Kt)
+        ksp = lu_ksp(self.comm, Kt)
         ut = bt.duplicate()
         ksp.solve(bt, ut)
         reason = ksp.getConvergedReason()
@@ -365,107 +333,14 @@ class ContactSimulation(Simulation):
         for o in (ksp, Kt, T, bt, xv, ut):
             o.destroy()
 
-    # ------------------------------------------------------------------ penalty
-    def _solve_penalty(self) -> None:
-        A = self._step_matrix()
-        b = self.solver.assemble_rhs()
-        c = self.contact
-        g, _ = self.gaps()
-        if self._free_axial and self._sum(int(np.count_nonzero(g < 0))) == 0:
-            self._rigid_predictor(g)
-        x = compat.petsc_vec(self.u)
-        du = b.duplicate()
-        x_old = b.duplicate()
-        res = self._penalty_residual(A, b).norm()
-        scale = max(b.norm(), res, 1e-300)
-        tol = c.rtol * scale
-        for it in range(1, c.max_iterations + 1):
-            if res <= tol:
-                self.last["iterations"] = it - 1
-                return
-            self.stats["newton_iterations"] += 1
-            self._Kc.zeroEntries()
-            fem_petsc.assemble_matrix(self._Kc, self._Jc, bcs=self.bcs, diagonal=0.0)
-            self._Kc.assemble()
-            J = A.copy()
-            J.axpy(1.0, self._Kc, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
-            ksp = _lu(self.comm, J)
-            R = self._penalty_residual(A, b)
-            R.scale(-1.0)
-            ksp.solve(R, du)
-            reason = ksp.getConvergedReason()
-            self.stats["factorizations"] += 1
-            ksp.destroy()
-            J.destroy()
-            if reason <= 0 or not np.isfinite(du.norm()):
-                raise ContactError(f"singular Newton system at iteration {it} "
-                                   f"(residual {res:.3e})")
-            # backtracking on ‖R‖: the semi-smooth step can overshoot the contact set
-            x.copy(x_old)
-            alpha = 1.0
-            while True:
-                x_old.copy(x)
-                x.axpy(alpha, du)
-                self.u.x.scatter_forward()
-                new = self._penalty_residual(A, b).norm()
-                if new < (1.0 - 1e-4 * alpha) * res or alpha < 1e-3:
-                    break
-                alpha *= 0.5
-            step = alpha * du.norm()
-            res = new
-            if step <= 1e-13 * max(x.norm(), 1e-300) and res <= 1e-6 * scale:
-                # no progress possible beyond round-off
-                self.last["iterations"] = it
-                return
-        raise ContactError(f"Newton did not converge in {c.max_iterations} iterations "
-                           f"(residual {res:.3e}, tolerance {tol:.3e})")
-
-    def _penalty_residual(self, A: Any, b: Any) -> Any:
-        A.mult(compat.petsc_vec(self.u), self._f)
-        self._f.axpy(-1.0, b)
-        with self._rc.localForm() as loc:
-            loc.set(0.0)
-        fem_petsc.assemble_vector(self._rc, self._Fc)
-        self._rc.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(self._rc, self.bcs)
-        self._f.axpy(1.0, self._rc)
-        return self._f
-
-    def _rigid_predictor(self, g: np.ndarray) -> None:
-        """Translate axially so the nearest node sits 1e-6 L inside the wall."""
-        gmin = self.comm.allreduce(float(np.min(g, initial=np.inf)), op=MPI.MIN)
-        k = None
-        for j, ob in enumerate(self.obstacles):
-            gj = ob.gap(self._X + self._node_u())
-            if self.comm.allreduce(float(np.min(gj, initial=np.inf)), op=MPI.MIN) == gmin:
-                k = j
-                break
-        nz = float(self.obstacles[k].normal[1])
-        if abs(nz) < 1e-12:
-            raise ContactError("the body is free along the axis and no wall can stop it")
-        shift = -(gmin + 1e-6 * self.contact.length_scale) / nz
-        self.u.x.array.reshape(-1, 2)[:, 1] += shift
-        self.u.x.scatter_forward()
-
     # ------------------------------------------------------------------ results
     def _finish_step(self) -> None:
-        g, k = self.gaps()
+        g, _ = self.gaps()
         pen = float(np.max(np.maximum(-g, 0.0), initial=0.0))
-        if self.contact.method == "penalty":
-            # nodal forces of the assembled penalty term (consistent with the balance);
-            # between nodes a curved facet can penetrate more than its nodes, so the
-            # reported penetration also includes the mean one, pressure / κ
-            self._penalty_residual(self._step_matrix(), self.solver.b)
-            f = -self._rc.getArray().reshape(-1, 2)[self._cn]
-            self._obs = k
-            n = self._normals(k)
-            self._lam = np.einsum("ij,ij->i", f, n)
-            self._act = self._lam > 0
-            ok = self._mass > 0
-            pm = np.where(ok, self._lam / np.where(ok, self._mass, 1.0), 0.0)
-            pen = max(pen, float(np.max(pm, initial=0.0)) / self.contact.penalty)
-        pen = self._max(pen)
-        self.last.update(max_penetration=pen,
+        self._record(pen)
+
+    def _record(self, pen: float) -> None:
+        self.last.update(max_penetration=self._max(pen),
                          active_nodes=self._sum(int(self._act.sum())))
 
     def max_penetration(self) -> float:

@@ -119,6 +119,11 @@ class Cone(Plane):
         """Wall radius at axial position z."""
         return self.entry_radius - (z - self.z_entry) * math.tan(math.radians(self.half_angle_deg))
 
+    @property
+    def apex_z(self) -> float:
+        """Axial position of the apex, where the wall radius reaches 0."""
+        return self.z_entry + self.entry_radius / math.tan(math.radians(self.half_angle_deg))
+
     def describe(self) -> dict:
         return {"kind": "cone", "entry_radius": self.entry_radius,
                 "half_angle_deg": self.half_angle_deg, "z_entry": self.z_entry}

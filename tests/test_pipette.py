@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from dolfinx_cell.contact import ContactError, ContactSimulation
-from dolfinx_cell.scenes.pipette import (DYN_PER_CM2, PipetteParams, contact_settings,
+from dolfinx_cell.scenes.pipette import (DYN_PER_CM2, Deformation, PipetteParams,
+                                         ValidityStop, _inversion, contact_settings,
                                          pipette_scene, run_pipette)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -87,6 +88,75 @@ def test_step_cut_then_one_line_error(tmp_path):
     assert "\n" not in msg and "t=" in msg and "residual" in msg
     data = json.loads((tmp_path / "pipette.json").read_text())
     assert data["series"][0]["t"] == 0.0
+
+
+def test_deformation_measures_exact():
+    """u = (a r, b z): ε = diag(a, b, a) (hoop u_r/r = a), so max |ε_i| = max(|a|, |b|)
+    and det(I + ∇u) = (1 + a)²(1 + b), exact up to round-off (P2 holds u exactly);
+    b < −1 turns the Jacobian negative (an inverted mesh)."""
+    sim = ContactSimulation(pipette_scene(QUICK), contact_settings(QUICK))
+    d = Deformation(sim)
+    for a, b in ((0.03, -0.07), (-0.2, 0.15), (0.5, -2.0)):
+        sim.u.interpolate(lambda x: np.vstack([a * x[0], b * x[1]]))
+        cells, e, j = d.evaluate()
+        assert e == pytest.approx(max(abs(a), abs(b)), abs=1e-12)
+        assert j == pytest.approx((1 + a) ** 2 * (1 + b), abs=1e-12)
+        assert np.allclose(cells, max(abs(a), abs(b)), atol=1e-12)
+
+
+def test_small_strain_flag():
+    """D − 2R = ∫ ε_zz dz along the axis, so max |ε| ≥ |D − 2R| / 2R at every time; the
+    flag turns false at the first time max |ε| exceeds the limit and stays false."""
+    r = run_pipette(QUICK)
+    ser = r["series"]
+    for row in ser:
+        assert row["max_strain"] >= abs(row["deformed_length_um"] / (2 * QUICK.radius) - 1) - 1e-12
+    assert r["max_strain"] == max(row["max_strain"] for row in ser)
+    over = [row["t"] for row in ser if row["max_strain"] > QUICK.strain_limit]
+    assert r["small_strain_valid"] == (not over)
+    assert r["strain_limit_exceeded_at_s"] == (over[0] if over else None)
+    assert [row["small_strain_valid"] for row in ser] == [
+        not over or row["t"] < over[0] for row in ser]
+    assert r["levels"][-1]["small_strain_valid"] == r["small_strain_valid"]
+    assert r["stopped"] is None
+    loose = run_pipette(replace(QUICK, strain_limit=10 * r["max_strain"]))
+    assert loose["small_strain_valid"] and loose["strain_limit_exceeded_at_s"] is None
+
+
+def test_inversion_and_apex_detection():
+    cone = QUICK.cone()
+    ok = {"deformed_length_um": 8.0, "min_jacobian": 0.2, "leading_edge_z_um": 4.0}
+    assert _inversion(ok, cone) is None
+    assert "inverted" in _inversion({**ok, "min_jacobian": -1e-3}, cone)
+    assert "inverted" in _inversion({**ok, "deformed_length_um": 0.0}, cone)
+    assert _inversion({**ok, "leading_edge_z_um": cone.apex_z * (1 - 1e-9)}, cone) is None
+    assert "apex" in _inversion({**ok, "leading_edge_z_um": cone.apex_z}, cone)
+    assert cone.radius_at(cone.apex_z) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_stop_on_inversion_keeps_files(tmp_path):
+    """ΔP = 400 dyn/cm² drives the small-strain cell into the taper until it folds: the
+    run stops with one line naming the time; CSV, JSON, XDMF/HDF5 and PNG are readable."""
+    import xml.etree.ElementTree as ET
+
+    p = replace(QUICK, dp=400.0, dp_initial=400.0, t_hold=6.0)
+    with pytest.raises(ValidityStop) as err:
+        run_pipette(p, str(tmp_path))
+    msg = str(err.value)
+    assert "\n" not in msg and "inverted" in msg
+    t_stop = err.value.result["series"][-1]["t"]
+    assert f"t={t_stop:.6g} s" in msg and t_stop < p.t_end
+    data = json.loads((tmp_path / "pipette.json").read_text())
+    assert data["stopped"] == msg and data["series"][-1]["t"] == t_stop
+    assert data["series"][-1]["min_jacobian"] <= 0 or data["series"][-1]["deformed_length_um"] <= 0
+    rows = (tmp_path / "pipette.csv").read_text().strip().splitlines()
+    assert len(rows) == len(data["series"]) + 1
+    times = sorted({row["t"] for row in data["series"]})
+    grids = ET.parse(tmp_path / "pipette.xdmf").getroot().iter("Time")
+    assert sorted(float(g.get("Value")) for g in grids) == pytest.approx(times)
+    assert (tmp_path / "pipette.h5").stat().st_size > 0
+    assert (tmp_path / "pipette_shapes.png").stat().st_size > 0
+    assert not (tmp_path / "pipette.partial.xdmf").exists()
 
 
 def test_cli_two_levels_and_files(tmp_path):

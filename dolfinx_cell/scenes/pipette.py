@@ -15,6 +15,13 @@ Observables (Fig. 5.5): *displacement*, the trailing edge's (0, −R) axial trav
 *deformed length* D = 2R + u_z(0, R) − u_z(0, −R); the contact length along the wall;
 the peak contact pressure. Small-strain kinematics: see docs/pipette.md for what that
 means at the large strains of this experiment.
+
+Validity: at every output time the largest principal strain magnitude over the cell
+(``max_strain``) is compared with ``strain_limit`` (default 0.1, where linear strain
+differs from Green–Lagrange strain by ~5 %); ``small_strain_valid`` turns false from
+the first time it is exceeded. An inverted cell (D ≤ 0 or det(I + ∇u) ≤ 0 at a
+quadrature point) or a leading edge past the cone apex stops the run with
+:class:`ValidityStop` (one line naming the time); the files written so far stay readable.
 """
 
 from __future__ import annotations
@@ -27,10 +34,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import ufl
 from mpi4py import MPI
 
 from meshes import MeshSpec
 
+from .. import compat
 from ..contact import ContactError, ContactSettings, ContactSimulation
 from ..fields import Constant, Scaled, TimeFunction, ramp
 from ..loads import NormalTraction, Symmetry
@@ -38,9 +47,53 @@ from ..materials import kelvin_voigt
 from ..obstacles import Cone
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
 
-__all__ = ["PipetteParams", "add_arguments", "main", "pipette_scene", "run_pipette"]
+__all__ = ["Deformation", "PipetteParams", "ValidityStop", "add_arguments", "main",
+           "pipette_scene", "run_pipette"]
 
 DYN_PER_CM2 = 0.1  # Pa
+
+
+class ValidityStop(RuntimeError):
+    """The small-strain model left its range (inversion, apex): the run was stopped.
+
+    Attributes:
+        result: the result dict up to the stop (as :func:`run_pipette` returns it).
+    """
+
+    def __init__(self, message: str, result: dict[str, Any]):
+        super().__init__(message)
+        self.result = result
+
+
+class Deformation:
+    """Strain magnitude and Jacobian of the current displacement at the quadrature points.
+
+    ``max |ε_i|`` over the principal strains: the in-plane pair (m ± ρ of the rr-zz-rz
+    block) and the hoop strain u_r / r. J = det(I + ∇u) of the axisymmetric deformation
+    gradient, (in-plane determinant)·(1 + u_r/r); J ≤ 0 means the deformed mesh folded.
+    """
+
+    def __init__(self, sim: ContactSimulation, degree: int = 4):
+        u, x = sim.u, ufl.SpatialCoordinate(sim.mesh)
+        g = ufl.grad(u)
+        hoop = u[0] / x[0]
+        m, d, c = 0.5 * (g[0, 0] + g[1, 1]), 0.5 * (g[0, 0] - g[1, 1]), 0.5 * (g[0, 1] + g[1, 0])
+        e_max = ufl.max_value(abs(m) + ufl.sqrt(d * d + c * c), abs(hoop))
+        J = ((1 + g[0, 0]) * (1 + g[1, 1]) - g[0, 1] * g[1, 0]) * (1 + hoop)
+        self.mesh, self.comm = sim.mesh, sim.comm
+        self._expr = compat.compile_expression(ufl.as_vector([e_max, J]),
+                                               compat.quadrature_points(sim.mesh, degree))
+        n = sim.mesh.topology.index_map(sim.mesh.topology.dim).size_local
+        self._cells = np.arange(n, dtype=np.int32)
+
+    def evaluate(self) -> tuple[np.ndarray, float, float]:
+        """(max strain per owned cell, global max strain, global min J)."""
+        v = compat.eval_expression(self._expr, self.mesh, self._cells).reshape(
+            len(self._cells), -1, 2)
+        cell = v[:, :, 0].max(axis=1) if len(v) else np.zeros(0)
+        e = self.comm.allreduce(float(cell.max(initial=0.0)), op=MPI.MAX)
+        j = self.comm.allreduce(float(v[:, :, 1].min(initial=np.inf)), op=MPI.MIN)
+        return cell, e, j
 
 
 @dataclass(frozen=True)
@@ -68,6 +121,7 @@ class PipetteParams:
     dt: float = 0.5  # time step (s)
     dt_min: float = 1e-3  # smallest step after halving (s)
     max_iterations: int = 50  # active-set / Newton iterations per step
+    strain_limit: float = 0.1  # small-strain validity: max principal |ε| allowed
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field, before anything is built."""
@@ -77,7 +131,7 @@ class PipetteParams:
                 raise ValueError(f"{name} must be > 0, got {name}={v}")
 
         for name in ("radius", "E", "eta", "t_hold", "tau", "h", "h_surface", "dt", "dt_min",
-                     "penalty"):
+                     "penalty", "strain_limit"):
             pos(name)
         if not 0.0 < self.half_angle_deg < 45.0:
             raise ValueError(f"half_angle must lie in (0, 45) degrees, got {self.half_angle_deg}")
@@ -177,6 +231,7 @@ def observe(sim: ContactSimulation, p: PipetteParams) -> dict[str, float]:
         "dp_dyn_cm2": float(sim._load_constants[0][0].value) * p.dp_initial,
         "displacement_um": d_trail,
         "deformed_length_um": 2 * R + d_lead - d_trail,
+        "leading_edge_z_um": R + d_lead,
         "contact_length_um": float(s.max() - s.min()) if len(s) else 0.0,
         "max_contact_pressure_pa": float(np.nanmax(pr)) if np.isfinite(pr).any() else 0.0,
         "max_penetration_um": sim.max_penetration(),
@@ -184,50 +239,95 @@ def observe(sim: ContactSimulation, p: PipetteParams) -> dict[str, float]:
     }
 
 
-def _plot(path: Path, shapes: list[tuple[float, np.ndarray]], cone: Cone, R: float) -> None:
+def deformed_triangles(sim: ContactSimulation, cell_values: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Deformed mesh x + u as triangles (m, 3, 2) with one value each, on rank 0 (else None).
+
+    With P2 each cell is split at its edge nodes into 4 triangles (the curved cells'
+    shape is kept to second order); ``cell_values`` holds one value per owned cell.
+    """
+    n = len(cell_values)
+    dofs = compat.cell_dofs(sim.V)[:n]
+    y = sim.V.tabulate_dof_coordinates()[:, :2] + sim.u.x.array.reshape(-1, 2)
+    sub = [[0, 5, 4], [1, 3, 5], [2, 4, 3], [3, 4, 5]] if dofs.shape[1] == 6 else [[0, 1, 2]]
+    tris = y[dofs[:, sub]].reshape(-1, 3, 2)
+    vals = np.repeat(cell_values, len(sub))
+    parts = sim.comm.gather((tris, vals), root=0)
+    if sim.comm.rank != 0:
+        return None
+    return (np.concatenate([t for t, _ in parts]).reshape(-1, 3, 2),
+            np.concatenate([v for _, v in parts]))
+
+
+def _plot(path: Path, shapes: list[tuple[str, np.ndarray, np.ndarray]], cone: Cone,
+          limit: float) -> None:
+    """Filled deformed meshes (mirrored about the axis), coloured by max principal |ε|."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.tri import Triangulation
 
-    fig, ax = plt.subplots(figsize=(8, 3))
-    for t, y in shapes:
-        order = np.argsort(np.arctan2(y[:, 0], y[:, 1] - y[:, 1].mean()))
-        yy = y[order]
-        ax.plot(yy[:, 1], yy[:, 0], ".-", ms=2, label=f"t = {t:g} s")
-        ax.plot(yy[:, 1], -yy[:, 0], ".-", ms=2, color=ax.lines[-1].get_color())
-    zmax = max(float(y[:, 1].max()) for _, y in shapes) + R
-    zz = np.linspace(-R, zmax, 2)
-    rw = np.array([cone.radius_at(z) for z in zz])
-    ax.plot(zz, rw, "k", lw=2)
-    ax.plot(zz, -rw, "k", lw=2)
-    ax.set_aspect("equal")
-    ax.set_xlabel("z (µm)")
-    ax.set_ylabel("r (µm)")
-    ax.legend(fontsize=7)
+    zmin = min(float(t[..., 1].min()) for _, t, _ in shapes) - 1.0
+    zmax = max(float(t[..., 1].max()) for _, t, _ in shapes) + 1.0
+    vmax = max(2 * limit, max(float(v.max(initial=0.0)) for _, _, v in shapes))
+    fig, axes = plt.subplots(len(shapes), 1, figsize=(10, 1.3 * len(shapes) + 0.8),
+                             sharex=True, squeeze=False)
+    for ax, (label, tris, vals) in zip(axes[:, 0], shapes):
+        for sign in (1.0, -1.0):
+            pts = tris.reshape(-1, 2)[:, ::-1] * np.array([1.0, sign])
+            tri = Triangulation(pts[:, 0], pts[:, 1], np.arange(len(pts)).reshape(-1, 3))
+            im = ax.tripcolor(tri, facecolors=vals, cmap="viridis", vmin=0.0, vmax=vmax)
+            ax.triplot(tri, color="k", lw=0.15)
+        zz = np.array([zmin, min(zmax, cone.apex_z)])
+        rw = np.array([cone.radius_at(z) for z in zz])
+        ax.plot(zz, rw, "r", lw=2)
+        ax.plot(zz, -rw, "r", lw=2)
+        ax.set_aspect("equal")
+        ax.set_ylabel("r (µm)")
+        ax.set_title(label, fontsize=8)
+    axes[-1, 0].set_xlabel("z (µm)")
+    fig.colorbar(im, ax=axes[:, 0].tolist(), label=f"max principal |ε| (limit {limit:g})")
     tmp = path.with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)
     tmp.replace(path)
 
 
+def _inversion(ob: dict[str, Any], cone: Cone) -> str | None:
+    """Why the state left the model's range for good (None: it did not)."""
+    if ob["deformed_length_um"] <= 0.0 or ob["min_jacobian"] <= 0.0:
+        return (f"the cell inverted (D = {ob['deformed_length_um']:.3g} µm, "
+                f"min det(I + grad u) = {ob['min_jacobian']:.3g})")
+    if ob["leading_edge_z_um"] >= cone.apex_z:
+        return (f"the leading edge z = {ob['leading_edge_z_um']:.4g} µm passed the cone "
+                f"apex z = {cone.apex_z:.4g} µm")
+    return None
+
+
 def run_pipette(p: PipetteParams, folder: str | None = None,
                 comm: MPI.Comm = MPI.COMM_WORLD) -> dict[str, Any]:
-    """Run the scene; returns the result dict (levels, series, counters, timings).
+    """Run the scene; returns the result dict (levels, series, validity, counters, timings).
 
-    With ``folder``: ``pipette.csv``/``pipette.json`` (time series), ``pipette.xdmf``,
-    and ``pipette_shapes.png`` (deformed shapes at the end of each level).
+    With ``folder``: ``pipette.csv``/``pipette.json`` (time series), ``pipette.xdmf``
+    (the displacement at every output time, flushed as it goes) and
+    ``pipette_shapes.png`` (deformed meshes at the start and the end of each level).
     On a contact failure below ``dt_min`` the series so far is written and
-    :class:`ContactError` is raised.
+    :class:`ContactError` is raised; on inversion or a leading edge past the apex the
+    files so far are written and :class:`ValidityStop` (with ``.result``) is raised.
     """
     from .. import io
 
     t0 = _time.perf_counter()
     scene = pipette_scene(p)
     sim = ContactSimulation(scene, contact_settings(p), comm=comm)
-    series: list[dict[str, float]] = []
-    shapes: list[tuple[float, np.ndarray]] = []
-    levels: list[dict[str, float]] = []
+    cone = p.cone()
+    deform = Deformation(sim)
+    series: list[dict[str, Any]] = []
+    shapes: list[tuple[str, np.ndarray, np.ndarray]] = []
+    levels: list[dict[str, Any]] = []
+    state: dict[str, Any] = {"max_strain": 0.0, "exceeded_at": None, "stopped": None,
+                             "shapes": 0}
     ends = [p.t_hold, 2 * p.t_hold] if p.two_levels else [p.t_hold]
     out = Path(folder) if folder else None
     xw = None
@@ -235,27 +335,66 @@ def run_pipette(p: PipetteParams, folder: str | None = None,
         io.check_writable(out, comm)
         xw = io.XDMFWriter(out / "pipette.xdmf", sim.mesh)
 
+    def shape(label: str, cells: np.ndarray) -> None:
+        state["shapes"] += 1  # counted on every rank (the triangles live on rank 0)
+        tv = deformed_triangles(sim, cells)
+        if tv is not None:
+            shapes.append((label, tv[0], tv[1]))
+
     def record(s: ContactSimulation) -> None:
-        ob = observe(s, p)
+        ob: dict[str, Any] = observe(s, p)
+        cells, e, jmin = deform.evaluate()
+        state["max_strain"] = max(state["max_strain"], e)
+        if state["exceeded_at"] is None and e > p.strain_limit:
+            state["exceeded_at"] = float(s.t)
+        ob.update(max_strain=e, min_jacobian=jmin,
+                  small_strain_valid=state["exceeded_at"] is None)
         series.append(ob)
-        if s.t == 0.0 and not shapes:
-            shapes.append((0.0, s.contact_nodes()["y"]))
+        if xw is not None and (len(series) == 1 or s.t > series[-2]["t"]):
+            xw.write(s.t, s.u)  # one frame per time (a jump step repeats its time)
+        if s.t == 0.0 and not state["shapes"]:
+            shape("t = 0 s (undeformed)", cells)
         if any(abs(s.t - te) < 1e-9 for te in ends) and not (levels and levels[-1]["t"] == s.t):
             levels.append({k: ob[k] for k in ("t", "dp_dyn_cm2", "displacement_um",
                                               "deformed_length_um", "contact_length_um")})
-            shapes.append((s.t, s.contact_nodes()["y"]))
-            if xw is not None:
-                xw.write(s.t, s.u)
+            levels[-1].update(max_strain=state["max_strain"],
+                              small_strain_valid=state["exceeded_at"] is None)
+            shape(f"end of ΔP = {ob['dp_dyn_cm2']:g} dyn/cm², t = {s.t:g} s", cells)
+        why = _inversion(ob, cone)
+        if why is not None:
+            state["stopped"] = f"run stopped at t={s.t:.6g} s: {why}"
+            shape(f"stopped at t = {s.t:g} s", cells)
+            raise ValidityStop(state["stopped"], {})
+
+    def result() -> dict[str, Any]:
+        last = levels[-1] if levels else {}
+        return {
+            "params": asdict(p),
+            "levels": levels,
+            "displacement_um": last.get("displacement_um"),
+            "deformed_length_um": last.get("deformed_length_um"),
+            "max_penetration": max(r["max_penetration_um"] for r in series) / p.radius,
+            "max_strain": state["max_strain"],
+            "strain_limit": p.strain_limit,
+            "small_strain_valid": state["exceeded_at"] is None,
+            "strain_limit_exceeded_at_s": state["exceeded_at"],
+            "stopped": state["stopped"],
+            "newton_iterations_total": sim.stats["newton_iterations"]
+            + sim.stats["active_set_iterations"],
+            "step_cuts": sim.stats["step_cuts"],
+            "num_dofs": sim.num_dofs(),
+            "run_time_s": _time.perf_counter() - t0,
+            "series": series,
+        }
 
     def write_files() -> None:
         if out is None:
             return
         keys = list(series[0].keys())
         io.write_csv(out / "pipette.csv", keys, [[r[k] for k in keys] for r in series], comm)
-        io.write_json(out / "pipette.json", {"params": asdict(p), "levels": levels,
-                                             "series": series}, comm)
+        io.write_json(out / "pipette.json", result(), comm)
         if shapes and comm.rank == 0:
-            _plot(out / "pipette_shapes.png", shapes, p.cone(), p.radius)
+            _plot(out / "pipette_shapes.png", shapes, cone, p.strain_limit)
 
     try:
         sim.run(record)
@@ -264,22 +403,15 @@ def run_pipette(p: PipetteParams, folder: str | None = None,
         if xw is not None:
             xw.abandon()
         raise
+    except ValidityStop as stop:
+        if xw is not None:
+            xw.close()  # a complete record up to the stop
+        write_files()
+        raise ValidityStop(str(stop), result()) from None
     if xw is not None:
         xw.close()
     write_files()
-    return {
-        "params": asdict(p),
-        "levels": levels,
-        "displacement_um": levels[-1]["displacement_um"],
-        "deformed_length_um": levels[-1]["deformed_length_um"],
-        "max_penetration": max(r["max_penetration_um"] for r in series) / p.radius,
-        "newton_iterations_total": sim.stats["newton_iterations"]
-        + sim.stats["active_set_iterations"],
-        "step_cuts": sim.stats["step_cuts"],
-        "num_dofs": sim.num_dofs(),
-        "run_time_s": _time.perf_counter() - t0,
-        "series": series,
-    }
+    return result()
 
 
 # ---------------------------------------------------------------------- CLI
@@ -322,6 +454,8 @@ def main(args: argparse.Namespace) -> dict:
     p.validate()
     try:
         return run_pipette(p, getattr(args, "out", None))
+    except ValidityStop as stop:
+        raise SystemExit(f"dolfinx_cell: {stop}") from None
     except ContactError as err:
         msg = " ".join(str(err).split())
         raise SystemExit(f"dolfinx_cell: error: {msg}") from None

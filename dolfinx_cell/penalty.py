@@ -1,0 +1,157 @@
+"""Frictionless contact by a penalty term, solved with a semi-smooth Newton method.
+
+:class:`PenaltySimulation` is the :class:`~dolfinx_cell.contact.ContactSimulation`
+built for ``ContactSettings(method="penalty")``. The step residual adds the UFL term on
+the potential contact boundary Γc
+
+    R(u; v) = K u − f − ∫_Γc κ ⟨−g(x + u)⟩₊ (n · v) 2πr ds,
+
+with the gap g = n · (x + u − p) in the current configuration. Newton's method uses the
+exact (generalised) Jacobian K + ∫_Γc κ H(−g) (n · du)(n · v) 2πr ds; the residual is
+piecewise linear, so Newton ends when the penetrating set stops changing (backtracking
+on ‖R‖ guards against overshooting the contact set). The contact pressure is κ ⟨−g⟩₊
+and a penetration of order p/κ remains; it is reported (nodal, and the mean one,
+pressure / κ, since a curved facet can penetrate more between its nodes).
+
+A body held only by contact has a singular K along the axis: when nothing penetrates,
+Newton starts from the rigid axial translation that puts the nearest node 1e-6 L inside
+the wall. This is an initial guess only; it adds no stiffness.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx.fem import petsc as fem_petsc
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from . import compat
+from .contact import ContactError, ContactSimulation, lu_ksp
+
+__all__ = ["PenaltySimulation"]
+
+
+class PenaltySimulation(ContactSimulation):
+    """Contact by the penalty term; build it as ``ContactSimulation(scene, settings)``
+    with ``settings.method == "penalty"`` (or directly, with the same arguments)."""
+
+    def _build_method(self) -> None:
+        """The penalty residual and its generalised Jacobian as compiled UFL forms."""
+        self._free_axial = not any(con.component == 1 for con in self.scene.constraints)
+        kappa = fem.Constant(self.mesh, PETSc.ScalarType(self.contact.penalty))
+        self._kappa = kappa
+        x = ufl.SpatialCoordinate(self.mesh)
+        u, v, du = self.u, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
+        y = x + u
+        w = self.kin.weight()
+        F, J = 0, 0
+        for ob in self.obstacles:
+            n = ufl.as_vector([float(ob.normal[0]), float(ob.normal[1])])
+            g = ob.gap(y)
+            F = F - kappa * ufl.max_value(-g, 0.0) * ufl.dot(n, v) * w * self.ds_c
+            J = J + kappa * ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) \
+                * ufl.dot(n, du) * ufl.dot(n, v) * w * self.ds_c
+        self._Fc, self._Jc = fem.form(F), fem.form(J)
+        self._Kc = fem_petsc.create_matrix(self._Jc)
+        self._rc = fem_petsc.create_vector(self._Fc)
+
+    def _solve_contact(self) -> None:
+        """Semi-smooth Newton with backtracking on ‖R‖ (LU of K + K_c each iteration)."""
+        A = self._step_matrix()
+        b = self.solver.assemble_rhs()
+        c = self.contact
+        g, _ = self.gaps()
+        if self._free_axial and self._sum(int(np.count_nonzero(g < 0))) == 0:
+            self._rigid_predictor(g)
+        x = compat.petsc_vec(self.u)
+        du = b.duplicate()
+        x_old = b.duplicate()
+        res = self._penalty_residual(A, b).norm()
+        scale = max(b.norm(), res, 1e-300)
+        tol = c.rtol * scale
+        for it in range(1, c.max_iterations + 1):
+            if res <= tol:
+                self.last["iterations"] = it - 1
+                return
+            self.stats["newton_iterations"] += 1
+            self._Kc.zeroEntries()
+            fem_petsc.assemble_matrix(self._Kc, self._Jc, bcs=self.bcs, diagonal=0.0)
+            self._Kc.assemble()
+            J = A.copy()
+            J.axpy(1.0, self._Kc, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+            ksp = lu_ksp(self.comm, J)
+            R = self._penalty_residual(A, b)
+            R.scale(-1.0)
+            ksp.solve(R, du)
+            reason = ksp.getConvergedReason()
+            self.stats["factorizations"] += 1
+            ksp.destroy()
+            J.destroy()
+            if reason <= 0 or not np.isfinite(du.norm()):
+                raise ContactError(f"singular Newton system at iteration {it} "
+                                   f"(residual {res:.3e})")
+            # backtracking on ‖R‖: the semi-smooth step can overshoot the contact set
+            x.copy(x_old)
+            alpha = 1.0
+            while True:
+                x_old.copy(x)
+                x.axpy(alpha, du)
+                self.u.x.scatter_forward()
+                new = self._penalty_residual(A, b).norm()
+                if new < (1.0 - 1e-4 * alpha) * res or alpha < 1e-3:
+                    break
+                alpha *= 0.5
+            step = alpha * du.norm()
+            res = new
+            if step <= 1e-13 * max(x.norm(), 1e-300) and res <= 1e-6 * scale:
+                # no progress possible beyond round-off
+                self.last["iterations"] = it
+                return
+        raise ContactError(f"Newton did not converge in {c.max_iterations} iterations "
+                           f"(residual {res:.3e}, tolerance {tol:.3e})")
+
+    def _penalty_residual(self, A: Any, b: Any) -> Any:
+        A.mult(compat.petsc_vec(self.u), self._f)
+        self._f.axpy(-1.0, b)
+        with self._rc.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(self._rc, self._Fc)
+        self._rc.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self._rc, self.bcs)
+        self._f.axpy(1.0, self._rc)
+        return self._f
+
+    def _rigid_predictor(self, g: np.ndarray) -> None:
+        """Translate axially so the nearest node sits 1e-6 L inside the wall."""
+        gmin = self.comm.allreduce(float(np.min(g, initial=np.inf)), op=MPI.MIN)
+        k = None
+        for j, ob in enumerate(self.obstacles):
+            gj = ob.gap(self._X + self._node_u())
+            if self.comm.allreduce(float(np.min(gj, initial=np.inf)), op=MPI.MIN) == gmin:
+                k = j
+                break
+        nz = float(self.obstacles[k].normal[1])
+        if abs(nz) < 1e-12:
+            raise ContactError("the body is free along the axis and no wall can stop it")
+        shift = -(gmin + 1e-6 * self.contact.length_scale) / nz
+        self.u.x.array.reshape(-1, 2)[:, 1] += shift
+        self.u.x.scatter_forward()
+
+    def _finish_step(self) -> None:
+        # nodal forces of the assembled penalty term (consistent with the balance);
+        # between nodes a curved facet can penetrate more than its nodes, so the
+        # reported penetration also includes the mean one, pressure / κ
+        g, k = self.gaps()
+        pen = float(np.max(np.maximum(-g, 0.0), initial=0.0))
+        self._penalty_residual(self._step_matrix(), self.solver.b)
+        f = -self._rc.getArray().reshape(-1, 2)[self._cn]
+        self._obs = k
+        self._lam = np.einsum("ij,ij->i", f, self._normals(k))
+        self._act = self._lam > 0
+        ok = self._mass > 0
+        pm = np.where(ok, self._lam / np.where(ok, self._mass, 1.0), 0.0)
+        self._record(max(pen, float(np.max(pm, initial=0.0)) / self.contact.penalty))
