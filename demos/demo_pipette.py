@@ -1,14 +1,28 @@
-"""Regenerate Tables 5.2–5.4 (tapered micropipette) and the half-angle sensitivity.
+# # Tapered micropipette, thesis chapter 5 (Tables 5.2–5.4)
+#
+# A neutrophil is pushed into a tapered glass micropipette by a pressure difference ΔP on
+# its trailing surface: 25 dyn/cm² (2.5 Pa) for 30 s, then a step to 50 or 75 dyn/cm² held
+# for another 30 s (thesis Fig. 5.4). The thesis measured two quantities at the end of each
+# level (Fig. 5.5): the *displacement*, the trailing edge's travel from its undeformed
+# position, and the *deformed length* D, trailing to leading edge in the deformed cell.
+# It modelled the cell as a homogeneous Kelvin–Voigt solid (E = 30.3 Pa, η = 407.8 Pa·s,
+# ν = 0.49, Table 5.1) — the *passive* model — and as a *temporal* model in which E drops
+# by 50 % and η by 35 % linearly over τ = 10, 15 or 20 s after loading, mimicking
+# cytoskeletal softening (Tables 5.3/5.4).
+#
+# This demo regenerates those tables with the axisymmetric small-strain model of
+# `dolfinx_cell`: a half disk of radius R = 4 µm in the (r, z) plane, P2 on curved cells,
+# sliding without friction on the rigid cone of the taper. It then varies the taper
+# half-angle, which the thesis took from a paper we do not have, and compares the two
+# contact methods.
+#
+# Run it with `python3 demos/demo_pipette.py` (from any folder) or under `mpirun -n 2`.
+# Outputs: `$DOLFINX_CELL_OUT/demo_pipette/` (default `results/`): `tables.md`,
+# `tables.json` and, in `run_dp75/`, the files of one full run (CSV/JSON series, XDMF of
+# the displacement, PNG of the deformed shapes). `DOLFINX_CELL_QUICK=1`: coarse mesh, long
+# steps and fewer sweeps (seconds instead of a minute).
 
-Runs the passive model and the temporal model (τ = 10, 15, 20 s) with the pressure
-step 25 → 50 and 25 → 75 dyn/cm² (the 25 dyn/cm² row is the end of the first level),
-then the passive model at several taper half-angles. Writes ``tables.md`` and
-``tables.json`` into ``$DOLFINX_CELL_OUT`` (default ``out/pipette``), plus the files of
-one run (CSV/JSON series, XDMF, PNG shapes). ``DOLFINX_CELL_QUICK=1``: coarse and short.
-
-    PYTHONPATH=. python3 demos/demo_pipette.py
-"""
-
+# +
 from __future__ import annotations
 
 import json
@@ -19,8 +33,24 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from dolfinx_cell.io import check_writable
 from dolfinx_cell.scenes.pipette import PipetteParams, ValidityStop, run_pipette
 
+comm = MPI.COMM_WORLD
+quick = os.environ.get("DOLFINX_CELL_QUICK", "") not in ("", "0")
+out = Path(os.environ.get("DOLFINX_CELL_OUT", "results")) / "demo_pipette"
+check_writable(out, comm)
+base = PipetteParams(dt=2.0, h=1.2, h_surface=0.6) if quick else PipetteParams()
+t0 = time.perf_counter()
+# -
+
+# ## The measurements and the thesis's numbers
+#
+# Experiment and thesis model at the end of each pressure level, in µm (Tables 5.2–5.4;
+# also restated in the reference notes). The thesis's passive model is 7–11 % low in
+# displacement; its temporal model comes within 0.3–5 %.
+
+# +
 EXP = {"disp": {25: 35.12, 50: 43.7, 75: 48.7}, "D": {25: 13.0, 50: 15.5, 75: 17.7}}
 THESIS = {  # Tables 5.2–5.4
     "passive": {"disp": {25: 31.30, 50: 40.13, 75: 45.15}, "D": {25: 12.31, 50: 14.44, 75: 16.11}},
@@ -28,8 +58,26 @@ THESIS = {  # Tables 5.2–5.4
     15.0: {"disp": {25: 34.27, 50: 44.99, 75: 50.55}, "D": {25: 12.93, 50: 15.97, 75: 18.39}},
     20.0: {"disp": {25: 33.62, 50: 44.55, 75: 50.21}, "D": {25: 12.78, 50: 15.82, 75: 18.22}},
 }
+# -
 
+# ## Validity flags and stops
+#
+# The model is linear (small-strain) elasticity with the exact gap to the wall in the
+# current configuration: the rigid slide along the pipette is exact, but the stiffness
+# does not grow as the taper squeezes the cell. So every run watches itself. At each
+# output time it computes the largest principal strain at quadrature points of all cells;
+# once it exceeds 0.1 (where the linear strain is off the Green–Lagrange strain by about
+# 5 %) the result is flagged *not small-strain valid* and marked † in the tables — still the
+# exact solution of the small-strain problem, but not a prediction of the experiment.
+# Worse, if the deformed mesh folds (det(I + ∇u) ≤ 0 somewhere, or D ≤ 0) or the leading
+# edge reaches the cone apex, the run is *stopped*: `run_pipette` raises `ValidityStop`,
+# which carries the result so far, and the table says "stopped" instead of a number.
+#
+# `levels` runs the 25 → 50 and 25 → 75 protocols; both share the first level, so the
+# 25 dyn/cm² row is the end of that first level. The helpers below format one table cell
+# as "value | error against experiment".
 
+# +
 def levels(base: PipetteParams, runs: list | None = None) -> dict[int, dict]:
     """{ΔP: level} at the end of each level, from the 50 and 75 runs.
 
@@ -37,28 +85,29 @@ def levels(base: PipetteParams, runs: list | None = None) -> dict[int, dict]:
     the run stopped (inversion or apex) before the level's end. ``runs`` collects the
     validity summary of every run.
     """
-    out: dict[int, dict] = {}
+    by_dp: dict[int, dict] = {}
     for dp in (50.0, 75.0):
         try:
             r = run_pipette(replace(base, dp=dp))
         except ValidityStop as stop:
             r = stop.result
         for lv in r["levels"]:
-            out[int(round(lv["dp_dyn_cm2"]))] = {
+            by_dp[int(round(lv["dp_dyn_cm2"]))] = {
                 "disp": lv["displacement_um"], "D": lv["deformed_length_um"],
                 "valid": lv["small_strain_valid"], "max_strain": lv["max_strain"]}
         if r["stopped"]:
             why = "inverted" if "inverted" in r["stopped"] else "past the apex"
-            out[int(dp)] = {"stopped": why, "t": r["series"][-1]["t"]}
+            by_dp[int(dp)] = {"stopped": why, "t": r["series"][-1]["t"]}
         if runs is not None:
             runs.append({"model": base.model, "tau": base.tau, "alpha": base.half_angle_deg,
                          "dp": dp, "max_strain": r["max_strain"],
                          "exceeded_at": r["strain_limit_exceeded_at_s"],
                          "stopped": r["stopped"], "run_time_s": r["run_time_s"]})
-    return out
+    return by_dp
 
 
 def pct(a: float, b: float) -> str:
+    """Relative deviation of ``a`` from ``b`` in percent."""
     return f"{100 * (a / b - 1):+.1f} %"
 
 
@@ -73,6 +122,7 @@ def cell(lv: dict, key: str, exp: float | None = None) -> str:
 
 
 def table(title: str, cols: dict[str, dict[int, dict]], thesis: dict) -> str:
+    """Markdown table of displacement and D: experiment, ours and the thesis's, per column."""
     lines = [f"### {title}", ""]
     for q, key in (("displacement (µm)", "disp"), ("deformed length D (µm)", "D")):
         hdr = "| ΔP | experiment | " + " | ".join(
@@ -89,36 +139,87 @@ def table(title: str, cols: dict[str, dict[int, dict]], thesis: dict) -> str:
                  "the end of the level: exact for the small-strain model, not a prediction.")
     lines.append("")
     return "\n".join(lines)
+# -
 
+# ## One run with all its files
+#
+# The passive model, 25 → 75 dyn/cm², writing its time series, the XDMF displacement (open
+# it in ParaView) and `pipette_shapes.png`: the deformed cell mirrored about the axis,
+# coloured by the largest principal strain, with the cone. The cell starts at first
+# contact, tangent to the cone. Contact is frictionless and exact: node-wise
+# non-penetration g ≥ 0 with compressive multipliers λ ≥ 0, solved by a primal–dual
+# active-set method in which nodes enter and leave contact freely. The thesis instead
+# projected penetrating nodes back onto the wall (its sect. 5.3.3), a heuristic. This run
+# folds in the full setting, so it stops; its files are written up to the stop.
 
-def main() -> None:
-    comm = MPI.COMM_WORLD
-    quick = os.environ.get("DOLFINX_CELL_QUICK") == "1"
-    out = Path(os.environ.get("DOLFINX_CELL_OUT", "results"))
-    base = PipetteParams(dt=2.0, h=1.2, h_surface=0.6) if quick else PipetteParams()
-    t0 = time.perf_counter()
-    res: dict = {"params": base.__dict__.copy(), "quick": quick}
-    runs: list = []
-    try:
-        run_pipette(replace(base, dp=75.0), str(out / "run_dp75"), comm)
-    except ValidityStop:
-        pass  # its files are written up to the stop
-    res["passive"] = levels(base, runs)
-    taus = (10.0,) if quick else (10.0, 15.0, 20.0)
-    for tau in taus:
-        res[tau] = levels(replace(base, model="temporal", tau=tau), runs)
-    angles = (1.5, 2.0, 3.0) if quick else (1.5, 2.0, 2.5, 3.0, 4.0)
-    res["half_angle"] = {a: levels(replace(base, half_angle_deg=a), runs) for a in angles}
-    res["runs"] = runs
-    pen = run_pipette(replace(base, contact="penalty"))  # passive, 25 dyn/cm² only
-    lag = run_pipette(base)
-    res["penalty_25"] = {m: {"disp": r["displacement_um"], "D": r["deformed_length_um"],
-                             "max_penetration": r["max_penetration"],
-                             "run_time_s": r["run_time_s"]}
-                         for m, r in (("lagrange", lag), ("penalty", pen))}
-    res["run_time_s"] = time.perf_counter() - t0
-    if comm.rank != 0:
-        return
+# +
+try:
+    run_pipette(replace(base, dp=75.0), str(out / "run_dp75"), comm)
+except ValidityStop:
+    pass  # its files are written up to the stop
+# -
+
+# ## Table 5.2, the passive model, and Tables 5.3/5.4, the temporal model
+#
+# `res` collects the table columns and `runs` the validity summary of every run. The
+# temporal model softens E and η with a `Scaled` field over τ.
+
+# +
+res: dict = {"params": base.__dict__.copy(), "quick": quick}
+runs: list = []
+res["passive"] = levels(base, runs)
+taus = (10.0,) if quick else (10.0, 15.0, 20.0)
+for tau in taus:
+    res[tau] = levels(replace(base, model="temporal", tau=tau), runs)
+# -
+
+# ## The taper angle is not known
+#
+# The thesis took the pipette geometry from He et al. (2007), which we do not have. By
+# volume conservation against the measured bolus lengths we estimate a half-angle of about
+# 2° for a cell radius near 4 µm (the default). The displacement depends on it strongly:
+# to reach a given squeeze the cell must travel about Δr / tan α, so the displacement scales
+# roughly as 1/tan α. Treat this sweep as the error bar on every displacement in the tables.
+
+# +
+angles = (1.5, 2.0, 3.0) if quick else (1.5, 2.0, 2.5, 3.0, 4.0)
+res["half_angle"] = {a: levels(replace(base, half_angle_deg=a), runs) for a in angles}
+res["runs"] = runs
+# -
+
+# ## Penalty against multipliers
+#
+# The alternative contact method adds a penalty term κ⟨−g⟩₊ (κ = 10³ E / h_surface)
+# solved by a semi-smooth Newton method; it leaves a small penetration of about p/κ. Both
+# solve the passive model at 25 dyn/cm² only (30 s). The displacement difference should
+# be within about 2δ / sin α, δ being the penalty's penetration.
+
+# +
+pen = run_pipette(replace(base, contact="penalty"))  # passive, 25 dyn/cm² only
+lag = run_pipette(base)
+res["penalty_25"] = {m: {"disp": r["displacement_um"], "D": r["deformed_length_um"],
+                         "max_penetration": r["max_penetration"],
+                         "run_time_s": r["run_time_s"]}
+                     for m, r in (("lagrange", lag), ("penalty", pen))}
+res["run_time_s"] = time.perf_counter() - t0
+# -
+
+# ## The tables, and where they disagree with the thesis
+#
+# Rank 0 writes `tables.md` and `tables.json` and prints the tables. In the full run
+# (docs/pipette.md) every run leaves small-strain validity within 0.5–1.5 s (the maximum
+# principal strain reaches 1–2.3): the thesis's cells stretch from an 8 µm sphere to
+# 13–18 µm boluses. At α = 2° and 25 dyn/cm², D is within 3 % of the experiment, but the
+# displacement is about 41 % too large (49.4 against 35.1 µm; the thesis had 31.3): the
+# linear model does not stiffen under the squeeze, so it slides too far. At 75 dyn/cm², and
+# for the softened temporal model already at 50, the cell folds 3–15 s after the
+# pressure step and the run stops: no number. The thesis's closer agreement came from its
+# pseudo-updated-Lagrangian kinematics and the projection heuristic; no parameter has
+# been tuned here. Contact is not the limit (penetration ≈ 1e-16 R with multipliers;
+# penalty and multipliers agree to 0.01 µm). A finite-strain model is the next step.
+
+# +
+if comm.rank == 0:
     md = ["# Tables 5.2–5.4 regenerated (small strain, exact frictionless contact)", "",
           f"Defaults: R = {base.radius} µm, α = {base.half_angle_deg}°, dt = {base.dt} s, "
           f"h = {base.h}/{base.h_surface} µm, P{base.degree}. Total run time "
@@ -126,7 +227,8 @@ def main() -> None:
     md.append(table("Table 5.2: passive model", {"passive": res["passive"]}, THESIS))
     md.append(table("Tables 5.3/5.4: temporal model", {t: res[t] for t in taus}, THESIS))
     md += ["### Half-angle sensitivity (passive model)", "",
-           "| α (°) | disp 25 | disp 50 | disp 75 | D 25 | D 50 | D 75 |", "|---|---|---|---|---|---|---|"]
+           "| α (°) | disp 25 | disp 50 | disp 75 | D 25 | D 50 | D 75 |",
+           "|---|---|---|---|---|---|---|"]
     for a, v in res["half_angle"].items():
         md.append(f"| {a} | " + " | ".join(cell(v[dp], "disp") for dp in (25, 50, 75)) + " | "
                   + " | ".join(cell(v[dp], "D") for dp in (25, 50, 75)) + " |")
@@ -154,7 +256,4 @@ def main() -> None:
     tmpj.write_text(json.dumps({str(k): v for k, v in res.items()}, indent=1, default=str))
     tmpj.replace(out / "tables.json")
     print(text)
-
-
-if __name__ == "__main__":
-    main()
+# -
