@@ -80,8 +80,8 @@ for name, case in CASES.items():
     mesh = study(case, "h", HS, {"dt": DT_FIX})
     time = study(case, "dt", DTS, {"h": H_FIX})
     results[name] = {"mesh": mesh, "time": time}
-    for label, rows, key in (("mesh (dt=%g)" % DT_FIX, mesh, "h"),
-                             ("dt (h=%g)" % H_FIX, time, "dt")):
+    for label, rows, key in ((f"mesh (dt={DT_FIX:g})", mesh, "h"),
+                             (f"dt (h={H_FIX:g})", time, "dt")):
         say(f"\n{name}: {label}")
         say(f"{key:>7s} {'dofs':>6s} {'steps':>5s} {'peak strain':>12s} {'d_peak':>9s} "
             f"{'vm max':>9s} {'d_vm':>9s} {'rho':>6s} {'theta':>6s} {'time s':>7s}")

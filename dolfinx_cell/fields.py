@@ -248,7 +248,7 @@ class Constant(Field):
 
     constant: float
 
-    uniform = True  # type: ignore[assignment]
+    uniform = True
 
     def value(self, t: float) -> float:
         return float(self.constant)
@@ -292,7 +292,7 @@ class Scaled(Field):
     base: Field  # the field at reference time
     history: TimeFunction  # dimensionless factor of time
 
-    time_dependent = True  # type: ignore[assignment]
+    time_dependent = True
 
     @property
     def uniform(self) -> bool:  # type: ignore[override]

@@ -44,8 +44,9 @@ Param = Union[float, Field]
 
 def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
     if isinstance(value, numbers.Real):
-        ok = value >= 0 if allow_zero else value > 0
-        if not ok or not math.isfinite(value):
+        v = float(value)
+        ok = v >= 0 if allow_zero else v > 0
+        if not ok or not math.isfinite(v):
             bound = ">= 0" if allow_zero else "> 0"
             raise ValueError(f"{name} must be finite and {bound}, got {name}={value}")
     elif not isinstance(value, Field):
@@ -53,7 +54,7 @@ def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
 
 
 def _check_nu(nu: Any) -> None:
-    if not isinstance(nu, numbers.Real) or not -1.0 < nu < 0.5:
+    if not isinstance(nu, numbers.Real) or not -1.0 < float(nu) < 0.5:
         raise ValueError(f"nu must lie in (-1, 0.5), got nu={nu}")
 
 
@@ -128,7 +129,8 @@ class GeneralizedMaxwell:
         """µ∞ + Σ µ_j for constant parameters (the glassy modulus; inf with a dashpot)."""
         if self.has_dashpot:
             return math.inf
-        return float(self.mu_inf) + sum(float(b.modulus) for b in self.branches)  # type: ignore[arg-type]
+        moduli = [self.mu_inf] + [b.modulus for b in self.branches]
+        return sum(as_field(m).value(0.0) for m in moduli)
 
 
 def _is_zero(p: Param) -> bool:

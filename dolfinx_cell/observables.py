@@ -122,7 +122,7 @@ class SpringVonMises:
         self._npts = len(xs) // compat.num_cells_with_ghosts(sim.mesh)
         self._n_owned_pts = n_owned * self._npts
         self.coords = xs[: self._n_owned_pts]
-        self._dg0 = None
+        self._dg0: Any = None
 
     def values(self) -> np.ndarray:
         """Values at the quadrature points of the owned cells (local to this rank)."""

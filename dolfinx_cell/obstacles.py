@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-import ufl
 
 __all__ = ["Cone", "Obstacle", "Plane"]
 

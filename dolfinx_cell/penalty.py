@@ -134,6 +134,8 @@ class PenaltySimulation(ContactSimulation):
             if self.comm.allreduce(float(np.min(gj, initial=np.inf)), op=MPI.MIN) == gmin:
                 k = j
                 break
+        if k is None:  # gmin is the minimum of these same gaps, so one wall attains it
+            raise ContactError("no wall attains the smallest gap")
         nz = float(self.obstacles[k].normal[1])
         if abs(nz) < 1e-12:
             raise ContactError("the body is free along the axis and no wall can stop it")

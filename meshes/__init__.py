@@ -236,7 +236,9 @@ def rectangle(
 
 def build(kind: str, comm: MPI.Comm, spec: MeshSpec, **geometry: float) -> TaggedMesh:
     """Build a mesh by name: ``quarter_disk``, ``half_disk`` or ``rectangle``."""
-    builders = {"quarter_disk": quarter_disk, "half_disk": half_disk, "rectangle": rectangle}
+    builders: dict[str, Any] = {
+        "quarter_disk": quarter_disk, "half_disk": half_disk, "rectangle": rectangle,
+    }
     if kind not in builders:
         raise ValueError(f"mesh kind must be one of {sorted(builders)}, got kind={kind!r}")
     return builders[kind](comm, spec=spec, **geometry)

@@ -14,9 +14,16 @@ import numpy as np
 import pytest
 
 from dolfinx_cell.contact import ContactError, ContactSimulation
-from dolfinx_cell.scenes.pipette import (DYN_PER_CM2, Deformation, PipetteParams,
-                                         ValidityStop, _inversion, contact_settings,
-                                         pipette_scene, run_pipette)
+from dolfinx_cell.scenes.pipette import (
+    DYN_PER_CM2,
+    Deformation,
+    PipetteParams,
+    ValidityStop,
+    _inversion,
+    contact_settings,
+    pipette_scene,
+    run_pipette,
+)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 QUICK = PipetteParams(t_hold=3.0, dt=1.0, h=1.2, h_surface=0.6)
@@ -97,7 +104,7 @@ def test_deformation_measures_exact():
     sim = ContactSimulation(pipette_scene(QUICK), contact_settings(QUICK))
     d = Deformation(sim)
     for a, b in ((0.03, -0.07), (-0.2, 0.15), (0.5, -2.0)):
-        sim.u.interpolate(lambda x: np.vstack([a * x[0], b * x[1]]))
+        sim.u.interpolate(lambda x, a=a, b=b: np.vstack([a * x[0], b * x[1]]))
         cells, e, j = d.evaluate()
         assert e == pytest.approx(max(abs(a), abs(b)), abs=1e-12)
         assert j == pytest.approx((1 + a) ** 2 * (1 + b), abs=1e-12)

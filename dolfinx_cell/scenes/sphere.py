@@ -127,11 +127,12 @@ def run_sphere(p: SphereParams, comm=None, out=None, body=None) -> dict:
     scene.validate()
     folder = check_writable(out, comm) if out is not None else None
     t_start = time.perf_counter()
+    sim_class: type = Simulation
     if p.formulation == "mixed":
-        from ..mixed import MixedSimulation as cls
-    else:
-        cls = Simulation
-    sim = cls(scene, comm=comm, body=body)
+        from ..mixed import MixedSimulation
+
+        sim_class = MixedSimulation
+    sim = sim_class(scene, comm=comm, body=body)
     t0 = time.perf_counter()
     sim.solve_static()
     t_static = time.perf_counter() - t0
