@@ -47,9 +47,14 @@ mounts() {
   mountpoint -q "$root/dev" || { mount --rbind /dev "$root/dev"; mount --make-rslave "$root/dev"; }
   mountpoint -q "$root/sys" || { mount --rbind /sys "$root/sys"; mount --make-rslave "$root/sys"; }
   mkdir -p "$root/dev/shm"; mountpoint -q "$root/dev/shm" || mount -t tmpfs shm "$root/dev/shm"
-  # always rebind /src, so that it shows this checkout and not an earlier one
-  mkdir -p "$root/src"; mountpoint -q "$root/src" && umount -l "$root/src"
-  mount --bind "$here" "$root/src"
+  # /src must show this checkout: rebind it only if it shows another one (a run still
+  # inside the old mount keeps its view, but a rebind under a running job of the same
+  # checkout would pull its working directory away, so that case is left alone)
+  mkdir -p "$root/src"
+  if ! mountpoint -q "$root/src" || [ "$(stat -c %d:%i "$root/src")" != "$(stat -c %d:%i "$here")" ]; then
+    mountpoint -q "$root/src" && umount -l "$root/src"
+    mount --bind "$here" "$root/src"
+  fi
 }
 
 umounts() {

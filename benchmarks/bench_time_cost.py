@@ -11,6 +11,16 @@ every part shares ν, its exact response is Lur'e's elastic solution at E = 1 ti
 1D creep compliance J(t), so the error is again measured against a closed form.
 
     PYTHONPATH=. python3 benchmarks/bench_time_cost.py      # DOLFINX_CELL_QUICK=1: fewer runs
+
+What a regular step does beyond the bare pair: set the load constants, a cached
+``prepare`` (no sampling, no allreduce for a constant law and an unchanged Δt), one
+compiled evaluation of the strain-increment stress at the quadrature points, the
+in-place update of the h_j and of the next prediction Σ e^{-x_j} h_j, and two array
+copies (u^n, u^{n−1}); ≈ 10–20 µs of Python on this machine. The rest of the gap is the
+cost of running that work between two solves (the bare pair is timed in a tight loop,
+with the solver's code and data hot in cache); it dominates on meshes of a few hundred
+dofs and fades as the back-substitution grows. Timings on a shared machine vary by tens
+of percent between runs: compare runs made at the same time.
 """
 
 from __future__ import annotations

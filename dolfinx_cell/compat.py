@@ -148,6 +148,23 @@ def eval_expression(compiled: Any, mesh: Any, cells: np.ndarray | None = None) -
     return np.asarray(values).reshape(len(cells), -1)
 
 
+def expression_evaluator(compiled: Any, mesh: Any, cells: np.ndarray) -> tuple[Any, np.ndarray]:
+    """A no-argument callable that re-evaluates ``compiled`` on ``cells`` into one buffer.
+
+    The buffer is allocated once by a first ``Expression.eval`` and then passed back as its
+    ``values`` argument, so a per-step evaluation allocates nothing.
+
+    Returns:
+        (callable, buffer), the buffer viewed with shape (num_cells, num_points * value_size).
+    """
+    cells = np.ascontiguousarray(cells, dtype=np.int32)
+    if LEGACY:
+        out = compiled.eval(cells)
+        return (lambda: compiled.eval(cells, out)), out.reshape(len(cells), -1)
+    out = compiled.eval(mesh, cells)
+    return (lambda: compiled.eval(mesh, cells, out)), out.reshape(len(cells), -1)
+
+
 def model_to_mesh(model: Any, comm: MPI.Comm, rank: int, gdim: int) -> tuple[Any, Any, Any]:
     """Convert the gmsh model held on ``rank`` into a distributed mesh.
 

@@ -97,7 +97,7 @@ class _Scalar:
         if self.uniform:
             self.coef.value = float(values.reshape(-1)[0])
         else:
-            self.field.set_values(np.broadcast_to(values, (len(self.field.values),)))
+            self.field.set_values(np.broadcast_to(values, (self.field.num_points,)))
 
 
 class MaxwellHistory:
@@ -143,9 +143,21 @@ class MaxwellHistory:
         self._h_vals = [_inplace_view(f) for f in self.h]
         self._h_copy = [not _is_view(v, f) for v, f in zip(self._h_vals, self.h)]
         self._pred_view = _inplace_view(self.h_pred) if self._nb else None
+        # h_pred values: the Function's array, or a private buffer copied with set_values
+        self._pred_vals = (self._pred_view if self._pred_view is not None
+                           else np.zeros_like(self._h_vals[0])) if self._nb else None
         self._cells = np.arange(compat.num_cells_with_ghosts(rule.mesh), dtype=np.int32)
+        # per-step buffers, allocated once: the strain-increment stress (as evaluated,
+        # and viewed as points x 4) and the scaled increment of one branch
+        self._eval_ds: Any = None
+        self._ds: np.ndarray | None = None
+        self._tmp: np.ndarray | None = None
+        # factors of the current step, shaped to broadcast over (points, 4)
         self._decay: list[np.ndarray] = []
         self._gmu: list[np.ndarray] = []
+        # h_pred already equals Σ_j decay_j h_j for the current factors (written by
+        # update for constant laws, so that a step with unchanged factors skips _predict)
+        self._pred_current = False
         self._last_key: tuple | None = None
         self._dstress: Any = None
         self.matrix_changed = True
@@ -185,8 +197,11 @@ class MaxwellHistory:
                 self.bdf_order = 2
         key = (dt, a_rate, c_rate) if not self._time_dependent else None
         if key is not None and key == self._last_key:
+            # constant law, same Δt and rate formula: coefficients, matrix and the
+            # decay factors are those of the last step (no sampling, no allreduce)
             self.matrix_changed = False
-            self._predict()
+            if not self._pred_current:
+                self._predict()
             return
         t_mid = 0.5 * (t_old + t_new)
         s = self._sample
@@ -196,8 +211,8 @@ class MaxwellHistory:
         for j in range(self._nb):
             mu_j, tau_j = s[f"mu_{j}"](t_mid), s[f"tau_{j}"](t_mid)
             decay, g = relaxation_factors(dt / tau_j)
-            self._decay.append(decay)
-            self._gmu.append(g * mu_j)
+            self._decay.append(decay[:, None])
+            self._gmu.append((g * mu_j)[:, None])
             E_rate = E_rate + g * mu_j
         if m.has_dashpot:
             if dt <= 0.0:
@@ -220,12 +235,21 @@ class MaxwellHistory:
         """h_pred = Σ_j e^{-x_j} h_j^n, the part of σ^{n+1} known before the solve."""
         if not self._nb:
             return
-        out = self._pred_view if self._pred_view is not None else np.empty_like(self._h_vals[0])
-        np.multiply(self._decay[0][:, None], self._h_vals[0], out=out)
-        for d, h in zip(self._decay[1:], self._h_vals[1:]):
-            out += d[:, None] * h
+        out = self._pred_vals
+        np.multiply(self._decay[0], self._h_vals[0], out=out)
+        if self._nb > 1:
+            tmp = self._scratch()
+            for d, h in zip(self._decay[1:], self._h_vals[1:]):
+                np.multiply(d, h, out=tmp)
+                out += tmp
         if self._pred_view is None:
             self.h_pred.set_values(out)  # type: ignore[union-attr]
+        self._pred_current = True
+
+    def _scratch(self) -> np.ndarray:
+        if self._tmp is None:
+            self._tmp = np.empty_like(self._h_vals[0])
+        return self._tmp
 
     def rhs_stress(self, u_old: Any, u_older: Any = None) -> Any:
         """Known stress of the step: to_tensor(h_pred) − D(E_rate) ε(u^n)
@@ -245,18 +269,29 @@ class MaxwellHistory:
         """h_j ← e^{-x_j} h_j + g_j µ_j D(1, ν)(ε(u) − ε(u_old)), pointwise."""
         if not self._nb:
             return
-        if self._dstress is None:  # compiled once, evaluated every step
+        if self._dstress is None:  # compiled once, evaluated every step into one buffer
             de = self.kin.strain(u) - self.kin.strain(u_old)
             self._dstress = compat.compile_expression(
                 self.kin.to_vector(elastic_stress(de, 1.0, self.material.nu)), self.rule.points
             )
-        ds = compat.eval_expression(self._dstress, self.rule.mesh, self._cells).reshape(-1, 4)
+            self._eval_ds, buf = compat.expression_evaluator(
+                self._dstress, self.rule.mesh, self._cells)
+            self._ds = buf.reshape(-1, 4)  # a view of the buffer
+        self._eval_ds()
+        ds, tmp = self._ds, self._scratch()
         for j in range(self._nb):
             h = self._h_vals[j]
-            h *= self._decay[j][:, None]
-            h += self._gmu[j][:, None] * ds
+            h *= self._decay[j]
+            np.multiply(self._gmu[j], ds, out=tmp)
+            h += tmp
             if self._h_copy[j]:
                 self.h[j].set_values(h)
+        # A constant law usually takes its next step with the same factors: the next
+        # prediction Σ_j e^{-x_j} h_j^{n+1} is computed now, while h_j is in cache, and
+        # prepare() skips it if the factors stay (recomputed there if they change).
+        self._pred_current = False
+        if not self._time_dependent:
+            self._predict()
 
     def total_stress(self, u: Any) -> Any:
         """σ∞ + Σ h_j as a UFL tensor (the dashpot's rate stress is not stored)."""

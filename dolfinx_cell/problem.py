@@ -38,6 +38,8 @@ from .spaces import QuadratureRule
 
 __all__ = ["Simulation", "StepRecord"]
 
+_EPS = float(np.finfo(float).eps)
+
 
 class StepRecord(dict):
     """What one step produced: time, observables, timings (a plain dict)."""
@@ -106,6 +108,11 @@ class Simulation:
         self.u_old = fem.Function(self.V, name="u_old") if self.history.needs_previous else None
         self.u_older = fem.Function(self.V, name="u_older") if self.history.needs_older else None
         self._dt_prev: float | None = None  # length of the last step solved (BDF2 dashpot)
+        self._has_dashpot = sc.material.has_dashpot  # evaluated once, not per step
+        self._has_history = int(sc.material.has_history)
+        # array pairs copied after each step, oldest first (views of the Functions' arrays)
+        pairs = [(self.u_older, self.u_old), (self.u_old, self.u)]
+        self._shifts = [(d.x.array, s.x.array) for d, s in pairs if d is not None]
         self._build_bcs()
         self._build_forms()
 
@@ -165,19 +172,29 @@ class Simulation:
         self.solver.solve()
 
     def step(self, t_new: float, after_jump: bool = False) -> None:
-        """Advance from the current time to ``t_new`` (Δt = 0 allowed at a load jump)."""
+        """Advance from the current time to ``t_new`` (Δt = 0 allowed at a load jump).
+
+        A step whose length differs from the previous one by round-off only (grid times
+        i·Δt do not have exactly equal differences in floating point) reuses the previous
+        length, so that a constant law keeps its coefficients and its factorization.
+        """
         dt = t_new - self.t
         if dt < 0:
             raise ValueError(f"step: time must not decrease, from t={self.t} to t={t_new}")
+        dt_prev = self._dt_prev
+        if dt > 0.0 and dt_prev is not None and dt != dt_prev and (
+                abs(dt - dt_prev) <= 8.0 * _EPS * max(abs(t_new), abs(self.t))):
+            # grid times i·Δt give differences that vary by round-off only: keep the
+            # previous length, so that the coefficients and the factorization are reused
+            dt = dt_prev
         self._set_loads(t_new, after_jump)
-        if dt == 0.0 and self.scene.material.has_dashpot:
+        if dt == 0.0 and self._has_dashpot:
             # A dashpot is rigid for an instant: the deformation cannot change.
             self.counters.skipped_steps += 1
         else:
             # With a parallel dashpot the strain rate is continuous except at load jumps,
             # so the dashpot's BDF2 rate restarts only after a jump step. The first step
             # starts from rest when every load is zero there: the past is then ε = 0.
-            dt_prev = self._dt_prev
             if dt_prev is None and not self._after_jump and self._starts_at_rest():
                 dt_prev = dt
             restart = dt_prev is None or self._after_jump or dt == 0.0
@@ -186,11 +203,9 @@ class Simulation:
                 self.solver.mark_matrix_changed()
             self._solve_step(t_new, dt)
             self.history.update(self.u, self.u_old)
-            self.counters.history_updates += int(self.scene.material.has_history)
-            if self.u_older is not None:
-                self.u_older.x.array[:] = self.u_old.x.array
-            if self.u_old is not None:
-                self.u_old.x.array[:] = self.u.x.array
+            self.counters.history_updates += self._has_history
+            for dst, src in self._shifts:  # u^{n−1} ← u^n, u^n ← u^{n+1}
+                np.copyto(dst, src)
             self._dt_prev = dt if dt > 0.0 else None
         self.t = t_new
         self._after_jump = after_jump

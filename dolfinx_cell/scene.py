@@ -81,16 +81,42 @@ class TimeGrid:
 
     Steps land exactly on the kinks and jumps of the load and parameter histories; at a
     jump the grid takes a zero-length step, so that the instantaneous response is exact.
+
+    Graded steps after jumps (``grade_after_jumps = N > 0``, default off): a law with a
+    parallel dashpot (KV, 3pF) responds to a load jump on its retardation time η/k, and
+    a first step Δt ≳ η/k misses that transient (its error grows with the length of the
+    first step). The interval that follows each jump, [t_jump, next grid instant], is
+    then split into N sub-steps growing geometrically by ``grade_ratio`` r, smallest
+    first: lengths L r^k (r − 1)/(r^N − 1), k = 0 … N−1 (L/N each for r = 1). Every
+    distinct step length is a new step matrix, so a graded jump costs about N extra
+    factorizations. Keep r ≤ 2.4 with a dashpot: beyond it the variable-step BDF2 rate
+    restarts (first order) on every sub-step (see :mod:`dolfinx_cell.history`).
     """
 
     t_end: float  # final time
     dt: float  # nominal step
+    grade_after_jumps: int = 0  # sub-steps of the interval after each jump (0: no grading)
+    grade_ratio: float = 2.0  # growth factor of consecutive sub-steps (>= 1, smallest first)
 
     def validate(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"dt must be > 0, got dt={self.dt}")
         if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
             raise ValueError(f"t_end must be >= dt={self.dt}, got t_end={self.t_end}")
+        n = self.grade_after_jumps
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise ValueError(f"grade_after_jumps must be an integer >= 0, got "
+                             f"grade_after_jumps={n!r}")
+        r = self.grade_ratio
+        if not (isinstance(r, (int, float)) and math.isfinite(r) and r >= 1.0):
+            raise ValueError(f"grade_ratio must be a finite number >= 1, got grade_ratio={r!r}")
+
+    def substeps(self, length: float) -> list[float]:
+        """The graded sub-step lengths of an interval of ``length`` (smallest first)."""
+        n, r = self.grade_after_jumps, float(self.grade_ratio)
+        w = [r**k for k in range(n)]
+        total = math.fsum(w)
+        return [length * wk / total for wk in w]
 
     def instants(self, histories: list[TimeFunction]) -> list[tuple[float, bool]]:
         """(time, after_jump) pairs from t = 0, in order, the first being the initial state."""
@@ -102,10 +128,18 @@ class TimeGrid:
         uniform = [min(i * self.dt, self.t_end) for i in range(n + 1)] + [self.t_end]
         times = sorted({t for t in uniform if all(abs(t - b) > tol for b in bps)} | bps)
         out: list[tuple[float, bool]] = []
-        for t in times:
+        for i, t in enumerate(times):
             out.append((t, False))
             if t in jumps:
                 out.append((t, True))
+                if self.grade_after_jumps > 1 and i + 1 < len(times):
+                    # interior points of the graded interval [t, times[i+1]]; the end
+                    # point is the next grid instant itself (kept exact)
+                    t_next = times[i + 1]
+                    acc = 0.0
+                    for d in self.substeps(t_next - t)[:-1]:
+                        acc += d
+                        out.append((t + acc, False))
         return out
 
 

@@ -98,6 +98,11 @@ class QuadratureField:
         self._compiled: dict[int, Any] = {}
 
     @property
+    def num_points(self) -> int:
+        """Number of quadrature points (rows of :attr:`values`), without copying."""
+        return int(self._index.shape[0])
+
+    @property
     def values(self) -> np.ndarray:
         """Copy of the values, shape (num_points_total, value_size)."""
         arr = self.function.x.array

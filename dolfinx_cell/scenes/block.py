@@ -81,6 +81,7 @@ class BlockParams:
     height: float = 1.0  # half height
     h: float = 0.5  # mesh size
     degree: int = 1  # Lagrange degree
+    grade: int = 0  # graded sub-steps after each load jump (TimeGrid.grade_after_jumps)
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
@@ -116,6 +117,8 @@ class BlockParams:
             raise ValueError(f"h must not exceed min(width, height), got h={self.h}")
         if not (isinstance(self.degree, int) and self.degree >= 1):
             raise ValueError(f"degree must be an integer >= 1, got degree={self.degree}")
+        if isinstance(self.grade, bool) or not (isinstance(self.grade, int) and self.grade >= 0):
+            raise ValueError(f"grade must be an integer >= 0, got grade={self.grade}")
 
     @property
     def rise(self) -> float:
@@ -154,7 +157,7 @@ def block_scene(p: BlockParams = BlockParams(), material: GeneralizedMaxwell | N
         material=material if material is not None else block_material(p),
         loads=(NormalTraction(("top",), p.sigma0, load_history(p), label="σ0"),),
         constraints=(Symmetry("axis", 0), Symmetry("bottom", 1)),
-        time=TimeGrid(p.t_end, p.dt),
+        time=TimeGrid(p.t_end, p.dt, grade_after_jumps=p.grade),
         density=density,
         discretization=Discretization(degree=p.degree),
         outputs=outputs,
@@ -275,6 +278,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--l-step", dest="l_step", type=int, default=d.l_step,
                         help="load rise in steps (thesis: 1; 0 = ideal jump)")
     parser.add_argument("--degree", type=int, default=d.degree)
+    parser.add_argument("--grade", type=int, default=d.grade,
+                        help="graded sub-steps after each load jump (0: off)")
     parser.add_argument("--prony", type=float, nargs="+", default=None, metavar="MU TAU",
                         help="Prony terms as pairs: mu_1 tau_1 mu_2 tau_2 ...")
 
