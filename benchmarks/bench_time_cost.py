@@ -1,9 +1,9 @@
 """What accuracy costs in time: Δt and mesh sweeps of the SLS block and sphere.
 
 For each run it prints the max relative error against the closed form, the number of
-steps, the wall time, and the median time of a regular step (no factorization) as a
-ratio to one bare right-hand-side assembly plus back-substitution on the same
-factorization (target: ≤ 1.5). It writes ``bench_time_cost.png`` (and ``.json``) to
+steps, the wall time, and the time of a regular step (no factorization) as a ratio to
+one bare right-hand-side assembly plus back-substitution on the same factorization
+(target: ≤ 1.5), both timed in tight loops after the run (see ``_timed_run``). It writes ``bench_time_cost.png`` (and ``.json``) to
 ``$DOLFINX_CELL_OUT`` (default: the current directory).
 
 The viscoelastic sphere: a homogeneous SLS sphere under σ0 cos²θ applied as a step. Since
@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 import os
-import statistics
 import time
 from pathlib import Path
 
@@ -35,46 +34,59 @@ import numpy as np
 from mpi4py import MPI
 
 from dolfinx_cell.analytic.creep import sls_creep
+from dolfinx_cell.fields import step
+from dolfinx_cell.loads import NormalTraction, Symmetry, cos_power_profile
 from dolfinx_cell.materials import sls
 from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scene import Discretization, Geometry, Scene, TimeGrid
-from dolfinx_cell.loads import NormalTraction, Symmetry, cos_power_profile
-from dolfinx_cell.fields import step
 from dolfinx_cell.scenes.block import BlockParams, block_scene, exact_strain
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains
 from meshes import MeshSpec
 
 COMM = MPI.COMM_WORLD
 MU0, MU1, ETA1, NU = 0.1, 0.2, 2.0, 0.49
+K, REPEATS = 50, 5  # regular steps per timing, and repetitions (best kept)
 
 
 def _timed_run(sim: Simulation, observe) -> dict:
-    """Run, timing every step; then time bare RHS assembly + back-substitution."""
-    stamps, facts, values = [], [], []
-    t_prev = [time.perf_counter()]
+    """Run the scene (observing every step), then time regular steps against bare pairs.
+
+    The cost of a step is measured after the run, in the same regime as the bare pair:
+    ``K`` further regular steps of the same Δt in a tight loop (no observation between
+    them; the factorization count is checked to stay unchanged), against ``K`` bare
+    RHS assemblies + back-substitutions on the same factorization, alternating, best of
+    ``REPEATS``.
+    """
+    values = []
 
     def cb(s):
-        now = time.perf_counter()
-        stamps.append(now - t_prev[0])
-        facts.append(s.counters.factorizations)
         values.append((s.t, s._after_jump, observe(s)))
-        t_prev[0] = time.perf_counter()  # the observation is not part of the step
 
     t0 = time.perf_counter()
     sim.run(cb)
     wall = time.perf_counter() - t0
-    regular = [dt for dt, f0, f1 in zip(stamps[1:], facts[:-1], facts[1:]) if f1 == f0]
-    bare = []
-    for _ in range(15):
+    steps = len(values) - 1
+    dt = sim.scene.time.dt
+    facts = sim.counters.factorizations
+    step_times, bare_times = [], []
+    for _ in range(REPEATS):
+        t_start = sim.t
         a = time.perf_counter()
-        sim.solver.assemble_rhs()
-        sim.solver.back_substitute()
-        bare.append(time.perf_counter() - a)
-    step_t = COMM.allreduce(statistics.median(regular), op=MPI.MAX)
-    bare_t = COMM.allreduce(statistics.median(bare), op=MPI.MAX)
-    return {"wall": wall, "steps": len(stamps) - 1, "step_time": step_t, "bare_time": bare_t,
+        for i in range(K):
+            sim.step(t_start + (i + 1) * dt)
+        step_times.append((time.perf_counter() - a) / K)
+        a = time.perf_counter()
+        for _ in range(K):
+            sim.solver.assemble_rhs()
+            sim.solver.back_substitute()
+        bare_times.append((time.perf_counter() - a) / K)
+    if sim.counters.factorizations != facts:
+        raise RuntimeError("a regular step re-factorized: the timing would not be a fair ratio")
+    step_t = COMM.allreduce(min(step_times), op=MPI.MAX)
+    bare_t = COMM.allreduce(min(bare_times), op=MPI.MAX)
+    return {"wall": wall, "steps": steps, "step_time": step_t, "bare_time": bare_t,
             "ratio": step_t / bare_t, "values": values,
-            "factorizations": sim.counters.factorizations}
+            "factorizations": facts}
 
 
 def block_case(dt: float, h: float) -> dict:
