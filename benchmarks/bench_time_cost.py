@@ -3,8 +3,9 @@
 For each run it prints the max relative error against the closed form, the number of
 steps, the wall time, and the time of a regular step (no factorization) as a ratio to
 one bare right-hand-side assembly plus back-substitution on the same factorization
-(target: ≤ 1.5), both timed in tight loops after the run (see ``_timed_run``). It writes ``bench_time_cost.png`` (and ``.json``) to
-``$DOLFINX_CELL_OUT`` (default: the current directory).
+(target: ≤ 1.5), both timed in tight loops after the run (see ``_timed_run``). It
+writes ``bench_time_cost.png`` (and ``.json``) to ``$DOLFINX_CELL_OUT`` (default: the
+current directory).
 
 The viscoelastic sphere: a homogeneous SLS sphere under σ0 cos²θ applied as a step. Since
 every part shares ν, its exact response is Lur'e's elastic solution at E = 1 times the
@@ -16,11 +17,10 @@ What a regular step does beyond the bare pair: set the load constants, a cached
 ``prepare`` (no sampling, no allreduce for a constant law and an unchanged Δt), one
 compiled evaluation of the strain-increment stress at the quadrature points, the
 in-place update of the h_j and of the next prediction Σ e^{-x_j} h_j, and two array
-copies (u^n, u^{n−1}); ≈ 10–20 µs of Python on this machine. The rest of the gap is the
-cost of running that work between two solves (the bare pair is timed in a tight loop,
-with the solver's code and data hot in cache); it dominates on meshes of a few hundred
-dofs and fades as the back-substitution grows. Timings on a shared machine vary by tens
-of percent between runs: compare runs made at the same time.
+copies (u^n, u^{n−1}); ≈ 10–20 µs of Python on this machine. Both sides are timed the
+same way (tight loops, best of several repetitions), since work interleaved between two
+solves (an observation, say) evicts the solver's data from cache and would slow either
+side alike. Timings on a shared machine vary by tens of percent between runs.
 """
 
 from __future__ import annotations
