@@ -94,13 +94,14 @@ if comm.rank == 0:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    fig, ax = plt.subplots(figsize=(6, 4))
     for degree in sweep:
         sel = [row for row in rows if row[0] == degree]
         ax.loglog([row[6] for row in sel], [row[7] for row in sel], "o-", label=f"P{degree}")
     ax.axhline(1e-4, color="grey", lw=0.8, ls="--")
     ax.set_xlabel("total time per solve (s), mesh included")
-    ax.set_ylabel(f"max relative strain error, ν = {NU}, n = 2 and 24")
+    ax.set_ylabel("max relative strain error")
+    ax.set_title(f"sphere, ν = {NU}, n = 2 and 24")
     ax.legend()
     fig.tight_layout()
     tmp = out / ".error_vs_time.tmp.png"
