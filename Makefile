@@ -50,8 +50,12 @@ test: venv
 	@$(PY) -c "import dolfinx; print('dolfinx', dolfinx.__version__, 'on Debian', open('/etc/debian_version').read().strip())"
 	$(PY) -m pytest -q -p no:cacheprovider
 
+# Style and type checks (ruff and mypy are not Debian-packaged at the versions used here:
+# `$(PY) -m pip install ruff mypy` once, then `make lint`).
 lint: venv
-	$(PY) -m ruff check dolfinx_cell meshes tests demos || true
+	@if $(PY) -m ruff --version >/dev/null 2>&1 && $(PY) -m mypy --version >/dev/null 2>&1; then \
+	  $(PY) -m ruff check dolfinx_cell meshes tests demos benchmarks && $(PY) -m mypy dolfinx_cell meshes; \
+	else echo "make lint needs ruff and mypy: $(PY) -m pip install ruff mypy"; exit 1; fi
 
 clean:
 	rm -rf .venv-* *.egg-info $(OUT)

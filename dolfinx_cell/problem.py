@@ -218,7 +218,7 @@ class Simulation:
         """Solve the step's balance into ``self.u`` (contact solvers override this)."""
         self.solver.solve()
 
-    def run(self, callback: Callable[[Simulation], None] | None = None) -> list[float]:
+    def run(self, callback: Callable[[Any], None] | None = None) -> list[float]:
         """March the scene's time grid; call ``callback(self)`` after the start and each step.
 
         Returns:

@@ -42,7 +42,7 @@ from ..analytic.creep import (
     prony_creep,
     sls_creep,
 )
-from ..fields import TimeFunction, load_step, step
+from ..fields import TimeFunction, as_field, load_step, step
 from ..loads import NormalTraction, Symmetry
 from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
@@ -136,7 +136,7 @@ def block_material(p: BlockParams) -> GeneralizedMaxwell:
         return fluid3(p.k, p.eta1, p.eta2, p.nu)
     if p.model == "burgers":
         return burgers(p.E, p.eta1, p.k, p.eta2, p.nu)
-    return prony(p.mu0, [tuple(t) for t in p.prony_terms], p.nu)
+    return prony(p.mu0, [(float(a), float(b)) for a, b in p.prony_terms], p.nu)
 
 
 def load_history(p: BlockParams) -> TimeFunction:
@@ -190,8 +190,10 @@ def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) 
     m = block_material(p)
     if p.l_step > 0:
         c = creep_compliance(PronyParameters(
-            float(m.mu_inf), tuple((float(b.modulus), float(b.tau)) for b in m.branches),
-            float(m.eta_inf)))
+            as_field(m.mu_inf).value(0.0),
+            tuple((as_field(b.modulus).value(0.0), as_field(b.tau).value(0.0))
+                  for b in m.branches),
+            as_field(m.eta_inf).value(0.0)))
         r = p.rise
         ramp = lambda t0: (_integrated_compliance(c, t - t0)  # noqa: E731
                            - _integrated_compliance(c, t - t0 - r)) / r
@@ -216,7 +218,7 @@ def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) 
             out = sum(ds * J(t - t0) for (t0, ds) in
                       zip([h[0] for h in hist], np.diff([0.0] + [h[1] for h in hist])))
         else:
-            out = prony_creep(t, hist, p.mu0, [tuple(x) for x in p.prony_terms])
+            out = prony_creep(t, hist, p.mu0, [(float(a), float(b)) for a, b in p.prony_terms])
     # at the jump instants the closed forms are right-continuous; zero before t = 0
     return np.where(t < 0, 0.0, out)
 
