@@ -35,6 +35,7 @@ from mpi4py import MPI
 
 from dolfinx_cell.analytic.creep import sls_creep
 from dolfinx_cell.fields import step
+from dolfinx_cell.io import save_figure
 from dolfinx_cell.loads import NormalTraction, Symmetry, cos_power_profile
 from dolfinx_cell.materials import sls
 from dolfinx_cell.problem import Simulation
@@ -183,10 +184,7 @@ def _plot(rows: list[dict], path: Path) -> None:
     a2.set_xlabel("Δt")
     a2.set_ylabel("step time / (RHS assembly + back-substitution)")
     a2.legend()
-    fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, path)
+    save_figure(fig, path)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 import meshes
-from dolfinx_cell.io import check_writable, write_csv
+from dolfinx_cell.io import check_writable, save_figure, write_csv
 from dolfinx_cell.scenes.sphere import SphereParams, run_sphere, sphere_scene
 
 comm = MPI.COMM_WORLD
@@ -103,9 +103,6 @@ if comm.rank == 0:
     ax.set_ylabel("max relative strain error")
     ax.set_title(f"sphere, ν = {NU}, n = 2 and 24")
     ax.legend()
-    fig.tight_layout()
-    tmp = out / ".error_vs_time.tmp.png"
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, out / "error_vs_time.png")
+    save_figure(fig, out / "error_vs_time.png")
     print(f"wrote {out}/accuracy_cost.csv and error_vs_time.png")
 # -

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_cell.io import check_writable, write_csv
+from dolfinx_cell.io import check_writable, save_figure, write_csv
 from dolfinx_cell.scenes.block import MODELS, BlockParams, run_block
 
 comm = MPI.COMM_WORLD
@@ -78,9 +78,6 @@ if comm.rank == 0:
     ax.set_ylabel("axial strain ε_zz")
     ax.set_title("block creep and recovery: FE (markers), closed form (lines)")
     ax.legend()
-    fig.tight_layout()
-    tmp = out / "block.tmp.png"
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, out / "block.png")
+    save_figure(fig, out / "block.png")
     say(f"wrote {out / 'block.png'} and {out / 'errors.csv'}")
 # -

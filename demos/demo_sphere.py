@@ -16,7 +16,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 import meshes
-from dolfinx_cell.io import check_writable, write_csv
+from dolfinx_cell.io import check_writable, save_figure, write_csv
 from dolfinx_cell.scenes.sphere import SphereParams, run_sphere, sphere_scene
 
 comm = MPI.COMM_WORLD
@@ -92,9 +92,6 @@ if comm.rank == 0:
     ax.set_xlabel("n in σ0 cosⁿθ")
     ax.set_ylabel("strain")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    tmp = out / ".strain_vs_n.tmp.png"
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, out / "strain_vs_n.png")
+    save_figure(fig, out / "strain_vs_n.png")
     print(f"wrote {out}/sphere.xdmf, summary.json, strain_vs_n.csv, strain_vs_n.png")
 # -

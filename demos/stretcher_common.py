@@ -98,11 +98,7 @@ def plot_curves(path: Path, curves: Sequence[Curve],
         ax.legend(fontsize=8)
         if extra:
             extra(fig)
-        fig.tight_layout()
-        tmp = path.with_name(f".{path.name}.tmp.png")
-        fig.savefig(tmp, dpi=120)
-        plt.close(fig)
-        tmp.replace(path)
+        io.save_figure(fig, path)
     COMM.barrier()
 
 
@@ -161,9 +157,5 @@ def plot_vm_map(path: Path, m: dict[str, Any], res: dict[str, Any], title: str) 
         ax.set_xlabel("r (µm)")
         ax.set_ylabel("z, laser axis (µm)")
         ax.set_title(title, fontsize=9)
-        fig.tight_layout()
-        tmp = path.with_name(f".{path.name}.tmp.png")
-        fig.savefig(tmp, dpi=120)
-        plt.close(fig)
-        tmp.replace(path)
+        io.save_figure(fig, path)
     COMM.barrier()

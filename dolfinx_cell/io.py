@@ -36,7 +36,8 @@ from . import compat
 from .kinematics import von_mises
 
 __all__ = [
-    "XDMFWriter", "check_writable", "geometry_degree", "write_csv", "write_json", "write_text",
+    "XDMFWriter", "check_writable", "geometry_degree", "save_figure", "write_csv", "write_json",
+    "write_text",
 ]
 
 
@@ -119,6 +120,26 @@ def write_csv(
             raise ValueError(f"CSV row has {len(row)} entries, header has {len(header)}")
         w.writerow([repr(float(v)) if isinstance(v, (float, np.floating)) else v for v in row])
     write_text(path, buf.getvalue(), comm)
+
+
+def save_figure(fig: Any, path: str | os.PathLike, tight: bool = True, dpi: int = 120) -> None:
+    """Save a matplotlib figure atomically (temporary name, then rename) and close it.
+
+    Call it on the rank that plots (rank 0); ``tight`` applies ``tight_layout`` first.
+    """
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    if tight:
+        fig.tight_layout()
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        fig.savefig(tmp, dpi=dpi)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if tmp.exists():
+            tmp.unlink()
 
 
 def geometry_degree(mesh: Any) -> int:

@@ -268,6 +268,8 @@ def _plot(path: Path, shapes: list[tuple[str, np.ndarray, np.ndarray]], cone: Co
     import matplotlib.pyplot as plt
     from matplotlib.tri import Triangulation
 
+    from .. import io
+
     zmin = min(float(t[..., 1].min()) for _, t, _ in shapes) - 1.0
     zmax = max(float(t[..., 1].max()) for _, t, _ in shapes) + 1.0
     vmax = max(2 * limit, max(float(v.max(initial=0.0)) for _, _, v in shapes))
@@ -288,10 +290,7 @@ def _plot(path: Path, shapes: list[tuple[str, np.ndarray, np.ndarray]], cone: Co
         ax.set_title(label, fontsize=8)
     axes[-1, 0].set_xlabel("z (µm)")
     fig.colorbar(im, ax=axes[:, 0].tolist(), label=f"max principal |ε| (limit {limit:g})")
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
+    io.save_figure(fig, path, tight=False)
 
 
 def _inversion(ob: dict[str, Any], cone: Cone) -> str | None:

@@ -321,11 +321,7 @@ def write_outputs(folder: Path, result: dict[str, Any], comm: MPI.Comm = MPI.COM
         ax.set_xlabel("t (s)")
         ax.set_ylabel("strain")
         ax.legend()
-        fig.tight_layout()
-        tmp = folder / f".{stem}.tmp.png"
-        fig.savefig(tmp, dpi=120)
-        plt.close(fig)
-        tmp.replace(folder / f"{stem}.png")
+        io.save_figure(fig, folder / f"{stem}.png")
     comm.barrier()
 
 
