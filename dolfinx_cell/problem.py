@@ -7,7 +7,11 @@ One step from t_n to t_{n+1} = t_n + Δt solves, for the displacement u^{n+1},
 with the generalized-Maxwell stress (see :mod:`dolfinx_cell.history`)
 
     σ^{n+1} = D(E_eff) ε^{n+1} + Σ_j e^{-Δt/τ_j} h_j^n − D(E_rate) ε^n,
-    E_eff  = µ∞ + Σ_j g_j µ_j + η∞/Δt,     E_rate = Σ_j g_j µ_j + η∞/Δt.
+    E_eff  = µ∞ + Σ_j g_j µ_j + η∞/Δt,     E_rate = Σ_j g_j µ_j + η∞/Δt,
+
+as written for a one-step dashpot rate; after the first step the dashpot uses a
+second-order (BDF2) rate, which changes only its coefficients and adds u^{n−1} to the
+known part (see :mod:`dolfinx_cell.history`).
 
 The step matrix depends only on E_eff, so it is assembled and factorized again only
 when Δt or a parameter changes. A loop is a plain ``step()`` / ``run()`` pair: update
@@ -184,9 +188,7 @@ class Simulation:
         dt_prev = self._dt_prev
         if dt > 0.0 and dt_prev is not None and dt != dt_prev and (
                 abs(dt - dt_prev) <= 8.0 * _EPS * max(abs(t_new), abs(self.t))):
-            # grid times i·Δt give differences that vary by round-off only: keep the
-            # previous length, so that the coefficients and the factorization are reused
-            dt = dt_prev
+            dt = dt_prev  # round-off only (see the docstring)
         self._set_loads(t_new, after_jump)
         if dt == 0.0 and self._has_dashpot:
             # A dashpot is rigid for an instant: the deformation cannot change.
