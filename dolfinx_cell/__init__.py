@@ -6,4 +6,6 @@ or the command line ``python -m dolfinx_cell``.
 """
 
 __version__ = "0.1.0"
-__all__ = ["__version__"]
+#: Environment variable that turns on progress reports (rank 0, stderr) of every run.
+PROGRESS_ENV = "DOLFINX_CELL_PROGRESS"
+__all__ = ["PROGRESS_ENV", "__version__"]

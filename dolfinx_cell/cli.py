@@ -15,9 +15,13 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
+
+from . import PROGRESS_ENV
+from .errors import SolverError
 
 __all__ = ["SCENES", "main", "run"]
 
@@ -82,6 +86,8 @@ def _scene_parser(scene: str, mod: Any) -> _Parser:
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write summary.json and XDMF fields into DIR (default: write nothing)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--progress", action="store_true",
+                   help="report the time steps on stderr (rank 0) as the run goes")
     return p
 
 
@@ -101,6 +107,8 @@ def run(argv: Sequence[str]) -> dict:
     ns = top.parse_args(list(argv[:1]))
     mod = _load(ns.scene)
     args = _scene_parser(ns.scene, mod).parse_args(list(argv[1:]))
+    if args.progress:
+        os.environ[PROGRESS_ENV] = "1"
     result = mod.main(args)
     if _rank() == 0:
         if args.json:
@@ -122,4 +130,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             msg = " ".join(str(exc).split())  # one line
             print(f"{PROG}: error: {msg}", file=sys.stderr, flush=True)
         return 2
+    except SolverError as exc:  # a solve that did not converge, after the input was valid
+        if os.environ.get("DOLFINX_CELL_DEBUG") == "1":
+            raise
+        if _rank() == 0:
+            msg = " ".join(str(exc).split())
+            print(f"{PROG}: run failed: {msg} (DOLFINX_CELL_DEBUG=1 shows the traceback)",
+                  file=sys.stderr, flush=True)
+        return 1
     return 0

@@ -20,6 +20,8 @@ loads and parameters, solve, update the history, record.
 
 from __future__ import annotations
 
+import os
+import sys
 import time as _time
 from collections.abc import Callable
 from typing import Any
@@ -32,7 +34,7 @@ from petsc4py import PETSc
 
 import meshes
 
-from . import compat
+from . import PROGRESS_ENV, compat
 from .fields import FieldContext, TimeFunction
 from .history import MaxwellHistory
 from .kinematics import AxisymmetricSmallStrain, elastic_stress
@@ -40,13 +42,9 @@ from .scene import Scene
 from .solvers import Counters, LinearSolver
 from .spaces import QuadratureRule
 
-__all__ = ["Simulation", "StepRecord"]
+__all__ = ["Simulation"]
 
 _EPS = float(np.finfo(float).eps)
-
-
-class StepRecord(dict):
-    """What one step produced: time, observables, timings (a plain dict)."""
 
 
 class Simulation:
@@ -236,7 +234,8 @@ class Simulation:
         self.t = instants[0][0]
         if callback is not None:
             callback(self)
-        progress = self.scene.outputs.progress and self.comm.rank == 0
+        progress = (self.scene.outputs.progress or os.environ.get(PROGRESS_ENV) == "1") \
+            and self.comm.rank == 0
         t_start = _time.perf_counter()
         for i, (t, jump) in enumerate(instants[1:], start=1):
             self.step(t, jump)
@@ -246,7 +245,7 @@ class Simulation:
             if progress and (i % max(1, len(instants) // 20) == 0 or i == len(instants) - 1):
                 el = _time.perf_counter() - t_start
                 print(f"[{self.scene.name}] step {i}/{len(instants) - 1} t={t:.4g} "
-                      f"({el:.1f} s)", flush=True)
+                      f"({el:.1f} s)", file=sys.stderr, flush=True)
         return visited
 
     # ------------------------------------------------------------------ queries

@@ -17,12 +17,9 @@ from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
 from . import compat
+from .errors import SolverError
 
 __all__ = ["Counters", "LinearSolver", "SolverError", "lu_solver_type"]
-
-
-class SolverError(RuntimeError):
-    """A linear or nonlinear solve did not converge."""
 
 
 @dataclass

@@ -105,3 +105,14 @@ def test_good_run_with_out(tmp_path: Path):
     assert sorted(p.name for p in out.iterdir()) == ["sphere.h5", "sphere.xdmf", "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["E"] == pytest.approx(3.0, rel=1e-15) and summary["degree"] == 2  # G round trip
+
+
+def test_progress_goes_to_stderr(tmp_path: Path):
+    """--progress reports steps on stderr; stdout still holds exactly one JSON object."""
+    r = cli("block", "--model", "sls", "--dt", "1", "--t-end", "20", "--progress", "--json",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    steps = [ln for ln in r.stderr.splitlines() if ln.startswith("[block] step ")]
+    assert steps and steps[-1].startswith("[block] step 21/21 ")  # 20 steps + the jump step
+    out = json.loads(r.stdout)
+    assert len(out["t"]) == 22 and out["counters"]["solves"] == 21  # one line per state
