@@ -13,6 +13,7 @@ A :class:`TimeFunction` is a plain scalar function of time with known breakpoint
 
 from __future__ import annotations
 
+import abc
 import math
 import numbers
 from collections.abc import Callable, Sequence
@@ -201,7 +202,7 @@ class FieldContext:
         return self._indicators[name]
 
 
-class Field:
+class Field(abc.ABC):
     """A scalar parameter as a lazy expression of position and time."""
 
     #: True when the value changes in time.
@@ -217,9 +218,9 @@ class Field:
         """The time histories this field depends on."""
         return []
 
-    def build(self, ctx: FieldContext) -> Any:  # pragma: no cover - interface
+    @abc.abstractmethod
+    def build(self, ctx: FieldContext) -> Any:
         """The UFL expression of this field on ``ctx.mesh``."""
-        raise NotImplementedError
 
     def positive_bound(self) -> float | None:
         """A lower bound of the field if known (used to validate), else None."""
@@ -255,6 +256,9 @@ class Constant(Field):
 
     def build(self, ctx: FieldContext) -> Any:
         return ufl.as_ufl(float(self.constant))
+
+    def positive_bound(self) -> float | None:
+        return float(self.constant)
 
 
 @dataclass(frozen=True, eq=False)
@@ -320,6 +324,10 @@ class Regionwise(Field):
 
     def histories(self) -> list[TimeFunction]:
         return [h for v in self.values.values() for h in as_field(v).histories()]
+
+    def positive_bound(self) -> float | None:
+        lows = [as_field(v).positive_bound() for v in self.values.values()]
+        return None if any(low is None for low in lows) else min(lows)  # type: ignore[type-var]
 
     def build(self, ctx: FieldContext) -> Any:
         terms = [ctx.indicator(k) * as_field(v).build(ctx) for k, v in self.values.items()]

@@ -49,7 +49,14 @@ def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
         if not ok or not math.isfinite(v):
             bound = ">= 0" if allow_zero else "> 0"
             raise ValueError(f"{name} must be finite and {bound}, got {name}={value}")
-    elif not isinstance(value, Field):
+    elif isinstance(value, Field):
+        low = value.positive_bound()
+        if low is not None and (low < 0 or (low == 0 and not allow_zero)):
+            bound = ">= 0" if allow_zero else "> 0"
+            raise ValueError(
+                f"{name} must be {bound} everywhere, got a field whose minimum is {low}"
+            )
+    else:
         raise TypeError(f"{name} must be a number or a Field, got {type(value).__name__}")
 
 

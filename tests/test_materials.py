@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dolfinx_cell.analytic.creep import fluid3_creep, kv_creep, prony_creep, sls_creep
+from dolfinx_cell.fields import RadialProfile, Regionwise
 from dolfinx_cell.materials import (
     GeneralizedMaxwell,
     burgers,
@@ -119,3 +120,16 @@ def test_validation_messages():
         sls(1.0, 1.0, 1.0, 0.5)
     with pytest.raises(ValueError, match="eta"):
         kelvin_voigt(1.0, 0.0, NU)
+
+
+@pytest.mark.parametrize(
+    "field, fragment",
+    [
+        (RadialProfile(-1.0, 2.0, 0.8), "mu0 must be > 0 everywhere, .* minimum is -1.0"),
+        (Regionwise({"cortex": 1.0, "cyto": 0.0}), "minimum is 0.0"),
+    ],
+)
+def test_field_parameters_are_validated(field, fragment):
+    """A profile or regionwise field with a non-positive value is rejected before any mesh."""
+    with pytest.raises(ValueError, match=fragment):
+        sls(field, 0.2, 2.0, 0.49)
