@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Build (once, then cache) a chroot of the *other* Debian release and run a command in it
-# with this repository bind-mounted at /src.
+# with this repository bind-mounted at the same path inside it (so that checkouts in
+# different folders never share, or pull away, each other's mount).
 #
 #   bash .ci/chroot.sh setup          # create or refresh the cached chroot
-#   bash .ci/chroot.sh run CMD...     # run CMD inside it, in /src
+#   bash .ci/chroot.sh run CMD...     # run CMD inside it, in this checkout's folder
 #   bash .ci/chroot.sh umount         # release its mounts
 #
 # The mirror is read from this machine's own apt sources; no host is written here.
@@ -47,18 +48,17 @@ mounts() {
   mountpoint -q "$root/dev" || { mount --rbind /dev "$root/dev"; mount --make-rslave "$root/dev"; }
   mountpoint -q "$root/sys" || { mount --rbind /sys "$root/sys"; mount --make-rslave "$root/sys"; }
   mkdir -p "$root/dev/shm"; mountpoint -q "$root/dev/shm" || mount -t tmpfs shm "$root/dev/shm"
-  # /src must show this checkout: rebind it only if it shows another one (a run still
-  # inside the old mount keeps its view, but a rebind under a running job of the same
-  # checkout would pull its working directory away, so that case is left alone)
-  mkdir -p "$root/src"
-  if ! mountpoint -q "$root/src" || [ "$(stat -c %d:%i "$root/src")" != "$(stat -c %d:%i "$here")" ]; then
-    mountpoint -q "$root/src" && umount -l "$root/src"
-    mount --bind "$here" "$root/src"
+  # this checkout, at its own path; a mount left by an earlier checkout that was removed
+  # and cloned again at the same path shows another inode and is replaced
+  mkdir -p "$root$here"
+  if mountpoint -q "$root$here" && [ "$(stat -c %d:%i "$root$here")" != "$(stat -c %d:%i "$here")" ]; then
+    umount -l "$root$here"
   fi
+  mountpoint -q "$root$here" || mount --bind "$here" "$root$here"
 }
 
 umounts() {
-  for p in src dev/shm dev sys proc; do
+  for p in "${here#/}" dev/shm dev sys proc; do
     mountpoint -q "$root/$p" && umount -l "$root/$p" || true
   done
 }
@@ -90,7 +90,7 @@ case "${1:-}" in
     chroot "$root" /usr/bin/env -i PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
       HOME=/root LANG=C.UTF-8 CI="${CI:-}" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
       OMPI_MCA_btl='^tcp' OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 \
-      bash -c 'cd /src && "$@"' bash "$@"
+      bash -c 'cd "$0" && "$@"' "$here" "$@"
     ;;
   umount) umounts ;;
   *) echo "usage: chroot.sh setup | run CMD... | umount" >&2; exit 2 ;;

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from mpi4py import MPI
 
 __all__ = ["MeshSpec", "TaggedMesh", "build", "half_disk", "quarter_disk", "rectangle"]
@@ -133,10 +134,10 @@ def _classify(gmsh: Any, R: float, radii: list[float], quarter: bool):
     regions: dict[str, int] = {}
     groups: dict[int, list[int]] = {}
     for dim, tag in gmsh.model.getEntities(2):
-        c = gmsh.model.occ.getCenterOfMass(dim, tag)
-        # the centroid radius of a sector band lies inside the band
-        rr = math.hypot(c[0], c[1])
-        band = sum(1 for b in bounds[1:-1] if rr > b)
+        # a band a <= |x| <= b reaches r = b at z = 0 (its largest r): match b, not the
+        # centroid, which for a thin half annulus lies inside the inner radius
+        r_max = gmsh.model.getBoundingBox(dim, tag)[3]
+        band = int(np.argmin([abs(r_max - b) for b in bounds[1:]]))
         groups.setdefault(band, []).append(tag)
     names = ["cell"] if not radii else [f"region{i}" for i in range(len(radii) + 1)]
     for band, tags in sorted(groups.items()):
@@ -171,20 +172,24 @@ def _on_outer(gmsh: Any, tag: int, R: float) -> bool:
     return all(abs(math.hypot(pts[3 * i], pts[3 * i + 1]) - R) < 1e-8 * R for i in range(3))
 
 
+def _disk(comm: MPI.Comm, radius: float, spec: MeshSpec, quarter: bool) -> TaggedMesh:
+    spec.validate(radius)
+    radii = sorted(spec.interfaces)
+
+    def make(gmsh: Any):
+        _arc_regions(gmsh, radii, radius, quarter=quarter)
+        return _classify(gmsh, radius, radii, quarter=quarter)
+
+    return _run(comm, spec, make)
+
+
 def quarter_disk(comm: MPI.Comm, radius: float = 1.0, spec: MeshSpec = MeshSpec()) -> TaggedMesh:
     """Quarter disk 0 ≤ r, 0 ≤ z, r² + z² ≤ radius²: a sphere with two symmetry planes.
 
     Boundaries: ``axis`` (r = 0), ``equator`` (z = 0), ``surface`` (the arc). Regions:
     ``cell``, or ``region0`` (innermost) ... when ``spec.interfaces`` is given.
     """
-    spec.validate(radius)
-    radii = sorted(spec.interfaces)
-
-    def make(gmsh: Any):
-        _arc_regions(gmsh, radii, radius, quarter=True)
-        return _classify(gmsh, radius, radii, quarter=True)
-
-    return _run(comm, spec, make)
+    return _disk(comm, radius, spec, quarter=True)
 
 
 def half_disk(comm: MPI.Comm, radius: float = 1.0, spec: MeshSpec = MeshSpec()) -> TaggedMesh:
@@ -193,14 +198,7 @@ def half_disk(comm: MPI.Comm, radius: float = 1.0, spec: MeshSpec = MeshSpec()) 
     Boundaries: ``axis``, ``surface_lower`` (z < 0, the trailing half) and
     ``surface_upper`` (z > 0, the leading half).
     """
-    spec.validate(radius)
-    radii = sorted(spec.interfaces)
-
-    def make(gmsh: Any):
-        _arc_regions(gmsh, radii, radius, quarter=False)
-        return _classify(gmsh, radius, radii, quarter=False)
-
-    return _run(comm, spec, make)
+    return _disk(comm, radius, spec, quarter=False)
 
 
 def rectangle(
