@@ -16,12 +16,12 @@ Observables (Fig. 5.5): *displacement*, the trailing edge's (0, −R) axial trav
 the peak contact pressure. Small-strain kinematics: see docs/pipette.md for what that
 means at the large strains of this experiment.
 
-Validity: at every output time the largest principal strain magnitude over the cell
-(``max_strain``) is compared with ``strain_limit`` (default 0.1, where linear strain
-differs from Green–Lagrange strain by ~5 %); ``small_strain_valid`` turns false from
-the first time it is exceeded. An inverted cell (D ≤ 0 or det(I + ∇u) ≤ 0 at a
-quadrature point) or a leading edge past the cone apex stops the run with
-:class:`ValidityStop` (one line naming the time); the files written so far stay readable.
+Validity (:mod:`dolfinx_cell.deformation`): at every output time the largest principal
+strain magnitude (``max_strain``) is compared with ``strain_limit`` (default 0.1, ~5 %
+from Green–Lagrange); ``small_strain_valid`` turns false from the first time it is
+exceeded. An inverted cell (D ≤ 0 or det(I + ∇u) ≤ 0 at a quadrature point) or a leading
+edge past the cone apex stops the run with :class:`ValidityStop` (one line naming the
+time); the files written so far stay readable. Files and figure: :mod:`.pipette_output`.
 """
 
 from __future__ import annotations
@@ -30,70 +30,27 @@ import argparse
 import math
 import time as _time
 from dataclasses import asdict, dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import ufl
 from mpi4py import MPI
 
 from meshes import MeshSpec
 
-from .. import compat
 from ..contact import ContactError, ContactSettings, ContactSimulation
+from ..deformation import Deformation, StrainWatch, ValidityStop, inversion
 from ..fields import Constant, Scaled, TimeFunction, ramp
 from ..loads import NormalTraction, Symmetry
 from ..materials import kelvin_voigt
 from ..obstacles import Cone
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
+from .pipette_output import RunFiles, deformed_triangles
 
-__all__ = ["Deformation", "PipetteParams", "ValidityStop", "add_arguments", "main",
+__all__ = ["DYN_PER_CM2", "Deformation", "PipetteParams", "ValidityStop", "add_arguments",
+           "contact_settings", "deformed_triangles", "main", "observe", "params_from_args",
            "pipette_scene", "run_pipette"]
 
 DYN_PER_CM2 = 0.1  # Pa
-
-
-class ValidityStop(RuntimeError):
-    """The small-strain model left its range (inversion, apex): the run was stopped.
-
-    Attributes:
-        result: the result dict up to the stop (as :func:`run_pipette` returns it).
-    """
-
-    def __init__(self, message: str, result: dict[str, Any]):
-        super().__init__(message)
-        self.result = result
-
-
-class Deformation:
-    """Strain magnitude and Jacobian of the current displacement at the quadrature points.
-
-    ``max |ε_i|`` over the principal strains: the in-plane pair (m ± ρ of the rr-zz-rz
-    block) and the hoop strain u_r / r. J = det(I + ∇u) of the axisymmetric deformation
-    gradient, (in-plane determinant)·(1 + u_r/r); J ≤ 0 means the deformed mesh folded.
-    """
-
-    def __init__(self, sim: ContactSimulation, degree: int = 4):
-        u, x = sim.u, ufl.SpatialCoordinate(sim.mesh)
-        g = ufl.grad(u)
-        hoop = u[0] / x[0]
-        m, d, c = 0.5 * (g[0, 0] + g[1, 1]), 0.5 * (g[0, 0] - g[1, 1]), 0.5 * (g[0, 1] + g[1, 0])
-        e_max = ufl.max_value(abs(m) + ufl.sqrt(d * d + c * c), abs(hoop))
-        J = ((1 + g[0, 0]) * (1 + g[1, 1]) - g[0, 1] * g[1, 0]) * (1 + hoop)
-        self.mesh, self.comm = sim.mesh, sim.comm
-        self._expr = compat.compile_expression(ufl.as_vector([e_max, J]),
-                                               compat.quadrature_points(sim.mesh, degree))
-        n = sim.mesh.topology.index_map(sim.mesh.topology.dim).size_local
-        self._cells = np.arange(n, dtype=np.int32)
-
-    def evaluate(self) -> tuple[np.ndarray, float, float]:
-        """(max strain per owned cell, global max strain, global min J)."""
-        v = compat.eval_expression(self._expr, self.mesh, self._cells).reshape(
-            len(self._cells), -1, 2)
-        cell = v[:, :, 0].max(axis=1) if len(v) else np.zeros(0)
-        e = self.comm.allreduce(float(cell.max(initial=0.0)), op=MPI.MAX)
-        j = self.comm.allreduce(float(v[:, :, 1].min(initial=np.inf)), op=MPI.MIN)
-        return cell, e, j
 
 
 @dataclass(frozen=True)
@@ -163,13 +120,16 @@ class PipetteParams:
 
     @property
     def two_levels(self) -> bool:
+        """True if ΔP steps from ``dp_initial`` to ``dp`` at ``t_hold``."""
         return self.dp != self.dp_initial
 
     @property
     def t_end(self) -> float:
+        """End time: one or two holds of ``t_hold``."""
         return 2 * self.t_hold if self.two_levels else self.t_hold
 
     def cone(self) -> Cone:
+        """The taper wall, placed at first contact with the undeformed cell."""
         er = self.radius if self.entry_radius is None else self.entry_radius
         return Cone.at_first_contact(self.radius, er, self.half_angle_deg)
 
@@ -212,6 +172,7 @@ def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
 
 
 def contact_settings(p: PipetteParams) -> ContactSettings:
+    """Contact on the whole surface; penalty κ = β E / h_surface."""
     return ContactSettings(method=p.contact, boundaries=("surface_lower", "surface_upper"),
                            penalty=p.penalty * p.E / p.h_surface, length_scale=p.radius,
                            dt_min=p.dt_min, max_iterations=p.max_iterations)
@@ -239,69 +200,13 @@ def observe(sim: ContactSimulation, p: PipetteParams) -> dict[str, float]:
     }
 
 
-def deformed_triangles(sim: ContactSimulation, cell_values: np.ndarray
-                       ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Deformed mesh x + u as triangles (m, 3, 2) with one value each, on rank 0 (else None).
-
-    With P2 each cell is split at its edge nodes into 4 triangles (the curved cells'
-    shape is kept to second order); ``cell_values`` holds one value per owned cell.
-    """
-    n = len(cell_values)
-    dofs = compat.cell_dofs(sim.V)[:n]
-    y = sim.V.tabulate_dof_coordinates()[:, :2] + sim.u.x.array.reshape(-1, 2)
-    sub = [[0, 5, 4], [1, 3, 5], [2, 4, 3], [3, 4, 5]] if dofs.shape[1] == 6 else [[0, 1, 2]]
-    tris = y[dofs[:, sub]].reshape(-1, 3, 2)
-    vals = np.repeat(cell_values, len(sub))
-    parts = sim.comm.gather((tris, vals), root=0)
-    if sim.comm.rank != 0:
-        return None
-    return (np.concatenate([t for t, _ in parts]).reshape(-1, 3, 2),
-            np.concatenate([v for _, v in parts]))
-
-
-def _plot(path: Path, shapes: list[tuple[str, np.ndarray, np.ndarray]], cone: Cone,
-          limit: float) -> None:
-    """Filled deformed meshes (mirrored about the axis), coloured by max principal |ε|."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.tri import Triangulation
-
-    from .. import io
-
-    zmin = min(float(t[..., 1].min()) for _, t, _ in shapes) - 1.0
-    zmax = max(float(t[..., 1].max()) for _, t, _ in shapes) + 1.0
-    vmax = max(2 * limit, max(float(v.max(initial=0.0)) for _, _, v in shapes))
-    fig, axes = plt.subplots(len(shapes), 1, figsize=(10, 1.3 * len(shapes) + 0.8),
-                             sharex=True, squeeze=False)
-    for ax, (label, tris, vals) in zip(axes[:, 0], shapes):
-        for sign in (1.0, -1.0):
-            pts = tris.reshape(-1, 2)[:, ::-1] * np.array([1.0, sign])
-            tri = Triangulation(pts[:, 0], pts[:, 1], np.arange(len(pts)).reshape(-1, 3))
-            im = ax.tripcolor(tri, facecolors=vals, cmap="viridis", vmin=0.0, vmax=vmax)
-            ax.triplot(tri, color="k", lw=0.15)
-        zz = np.array([zmin, min(zmax, cone.apex_z)])
-        rw = np.array([cone.radius_at(z) for z in zz])
-        ax.plot(zz, rw, "r", lw=2)
-        ax.plot(zz, -rw, "r", lw=2)
-        ax.set_aspect("equal")
-        ax.set_ylabel("r (µm)")
-        ax.set_title(label, fontsize=8)
-    axes[-1, 0].set_xlabel("z (µm)")
-    fig.colorbar(im, ax=axes[:, 0].tolist(), label=f"max principal |ε| (limit {limit:g})")
-    io.save_figure(fig, path, tight=False)
-
-
 def _inversion(ob: dict[str, Any], cone: Cone) -> str | None:
     """Why the state left the model's range for good (None: it did not)."""
-    if ob["deformed_length_um"] <= 0.0 or ob["min_jacobian"] <= 0.0:
-        return (f"the cell inverted (D = {ob['deformed_length_um']:.3g} µm, "
-                f"min det(I + grad u) = {ob['min_jacobian']:.3g})")
-    if ob["leading_edge_z_um"] >= cone.apex_z:
-        return (f"the leading edge z = {ob['leading_edge_z_um']:.4g} µm passed the cone "
-                f"apex z = {cone.apex_z:.4g} µm")
-    return None
+    why = inversion(ob["min_jacobian"], ob["deformed_length_um"])
+    if why is None and ob["leading_edge_z_um"] >= cone.apex_z:
+        why = (f"the leading edge z = {ob['leading_edge_z_um']:.4g} µm passed the cone "
+               f"apex z = {cone.apex_z:.4g} µm")
+    return why
 
 
 def run_pipette(p: PipetteParams, folder: str | None = None,
@@ -315,54 +220,36 @@ def run_pipette(p: PipetteParams, folder: str | None = None,
     :class:`ContactError` is raised; on inversion or a leading edge past the apex the
     files so far are written and :class:`ValidityStop` (with ``.result``) is raised.
     """
-    from .. import io
-
     t0 = _time.perf_counter()
-    scene = pipette_scene(p)
-    sim = ContactSimulation(scene, contact_settings(p), comm=comm)
+    sim = ContactSimulation(pipette_scene(p), contact_settings(p), comm=comm)
     cone = p.cone()
-    deform = Deformation(sim)
+    deform, watch = Deformation(sim), StrainWatch(p.strain_limit)
     series: list[dict[str, Any]] = []
-    shapes: list[tuple[str, np.ndarray, np.ndarray]] = []
     levels: list[dict[str, Any]] = []
-    state: dict[str, Any] = {"max_strain": 0.0, "exceeded_at": None, "stopped": None,
-                             "shapes": 0}
+    state: dict[str, Any] = {"stopped": None}
     ends = [p.t_hold, 2 * p.t_hold] if p.two_levels else [p.t_hold]
-    out = Path(folder) if folder else None
-    xw = None
-    if out is not None:
-        io.check_writable(out, comm)
-        xw = io.XDMFWriter(out / "pipette.xdmf", sim.mesh)
-
-    def shape(label: str, cells: np.ndarray) -> None:
-        state["shapes"] += 1  # counted on every rank (the triangles live on rank 0)
-        tv = deformed_triangles(sim, cells)
-        if tv is not None:
-            shapes.append((label, tv[0], tv[1]))
+    files = RunFiles(folder, sim, comm)
+    album = files.album
 
     def record(s: ContactSimulation) -> None:
         ob: dict[str, Any] = observe(s, p)
         cells, e, jmin = deform.evaluate()
-        state["max_strain"] = max(state["max_strain"], e)
-        if state["exceeded_at"] is None and e > p.strain_limit:
-            state["exceeded_at"] = float(s.t)
-        ob.update(max_strain=e, min_jacobian=jmin,
-                  small_strain_valid=state["exceeded_at"] is None)
+        watch.update(s.t, e)
+        ob.update(max_strain=e, min_jacobian=jmin, small_strain_valid=watch.valid)
         series.append(ob)
-        if xw is not None and (len(series) == 1 or s.t > series[-2]["t"]):
-            xw.write(s.t, s.u)  # one frame per time (a jump step repeats its time)
-        if s.t == 0.0 and not state["shapes"]:
-            shape("t = 0 s (undeformed)", cells)
+        if len(series) == 1 or s.t > series[-2]["t"]:
+            files.frame(s.t, s.u)  # one frame per time (a jump step repeats its time)
+        if s.t == 0.0 and not album.count:
+            album.add("t = 0 s (undeformed)", cells)
         if any(abs(s.t - te) < 1e-9 for te in ends) and not (levels and levels[-1]["t"] == s.t):
             levels.append({k: ob[k] for k in ("t", "dp_dyn_cm2", "displacement_um",
                                               "deformed_length_um", "contact_length_um")})
-            levels[-1].update(max_strain=state["max_strain"],
-                              small_strain_valid=state["exceeded_at"] is None)
-            shape(f"end of ΔP = {ob['dp_dyn_cm2']:g} dyn/cm², t = {s.t:g} s", cells)
+            levels[-1].update(max_strain=watch.max_strain, small_strain_valid=watch.valid)
+            album.add(f"end of ΔP = {ob['dp_dyn_cm2']:g} dyn/cm², t = {s.t:g} s", cells)
         why = _inversion(ob, cone)
         if why is not None:
             state["stopped"] = f"run stopped at t={s.t:.6g} s: {why}"
-            shape(f"stopped at t = {s.t:g} s", cells)
+            album.add(f"stopped at t = {s.t:g} s", cells)
             raise ValidityStop(state["stopped"], {})
 
     def result() -> dict[str, Any]:
@@ -373,10 +260,10 @@ def run_pipette(p: PipetteParams, folder: str | None = None,
             "displacement_um": last.get("displacement_um"),
             "deformed_length_um": last.get("deformed_length_um"),
             "max_penetration": max(r["max_penetration_um"] for r in series) / p.radius,
-            "max_strain": state["max_strain"],
+            "max_strain": watch.max_strain,
             "strain_limit": p.strain_limit,
-            "small_strain_valid": state["exceeded_at"] is None,
-            "strain_limit_exceeded_at_s": state["exceeded_at"],
+            "small_strain_valid": watch.valid,
+            "strain_limit_exceeded_at_s": watch.exceeded_at,
             "stopped": state["stopped"],
             "newton_iterations_total": sim.stats["newton_iterations"]
             + sim.stats["active_set_iterations"],
@@ -386,30 +273,15 @@ def run_pipette(p: PipetteParams, folder: str | None = None,
             "series": series,
         }
 
-    def write_files() -> None:
-        if out is None:
-            return
-        keys = list(series[0].keys())
-        io.write_csv(out / "pipette.csv", keys, [[r[k] for k in keys] for r in series], comm)
-        io.write_json(out / "pipette.json", result(), comm)
-        if shapes and comm.rank == 0:
-            _plot(out / "pipette_shapes.png", shapes, cone, p.strain_limit)
-
     try:
         sim.run(record)
     except ContactError:
-        write_files()
-        if xw is not None:
-            xw.abandon()
+        files.finish(series, result, cone, p.strain_limit, complete=False)
         raise
     except ValidityStop as stop:
-        if xw is not None:
-            xw.close()  # a complete record up to the stop
-        write_files()
+        files.finish(series, result, cone, p.strain_limit)  # a complete record up to the stop
         raise ValidityStop(str(stop), result()) from None
-    if xw is not None:
-        xw.close()
-    write_files()
+    files.finish(series, result, cone, p.strain_limit)
     return result()
 
 
@@ -440,6 +312,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def params_from_args(args: argparse.Namespace) -> PipetteParams:
+    """The parameters of parsed CLI arguments (not yet validated)."""
     return replace(PipetteParams(), dp=args.dp, dp_initial=args.dp_initial, model=args.model,
                    tau=args.tau, contact=args.contact, penalty=args.penalty,
                    half_angle_deg=args.half_angle, radius=args.radius,
