@@ -86,7 +86,7 @@ case "${1:-}" in
   setup) setup ;;
   run)
     shift
-    exec 9>"$cache/.lock-$other"; flock 9; setup; mounts; flock -u 9
+    mkdir -p "$cache"; exec 9>"$cache/.lock-$other"; flock 9; setup; mounts; flock -u 9
     chroot "$root" /usr/bin/env -i PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
       HOME=/root LANG=C.UTF-8 CI="${CI:-}" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
       OMPI_MCA_btl='^tcp' OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 \
