@@ -66,14 +66,10 @@ def relaxation_factors(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _inplace_view(f: Any) -> np.ndarray:
-    """Writable (points, 4) view of a quadrature field's array if its dof layout is the
-    identity, else a private zero array (then copied with ``set_values``)."""
-    arr = f.function.x.array
-    n = len(arr) // 4
-    idx = np.asarray(f._index)
-    if f._bs == 4 and idx.ndim == 1 and len(idx) == n and np.array_equal(idx, np.arange(n)):
-        return arr.reshape(n, 4)
-    return np.zeros_like(f.values)
+    """The field's own array as (points, 4) if the layout allows, else a private array
+    (then copied into the field with ``set_values``)."""
+    view = f.inplace_view()
+    return view if view is not None else np.zeros_like(f.values)
 
 
 def _is_view(a: np.ndarray, f: Any) -> bool:

@@ -110,6 +110,21 @@ class QuadratureField:
             return arr.reshape(-1, self._bs)[self._index].copy()
         return arr[self._index].copy()
 
+    def inplace_view(self) -> np.ndarray | None:
+        """A writable (points, components) view of the Function's own array, or None.
+
+        The view exists when the cell-by-cell point order of :attr:`values` is the dof
+        order itself (the usual layout of a quadrature space); writing into it then
+        updates the Function with no copy.
+        """
+        arr = self.function.x.array
+        n = len(arr) // self._vs
+        idx = self._index
+        if self._bs == self._vs and idx.ndim == 1 and len(idx) == n and np.array_equal(
+                idx, np.arange(n)):
+            return arr.reshape(n, self._vs)
+        return None
+
     def set_values(self, values: np.ndarray) -> None:
         """Overwrite all values from an array shaped like :attr:`values`."""
         values = np.asarray(values, dtype=self.function.x.array.dtype).reshape(-1, self._vs)
