@@ -33,6 +33,7 @@ __all__ = [
     "create_scalar_space",
     "create_vector_space",
     "eval_expression",
+    "bb_tree",
     "eval_points",
     "gmsh_session",
     "interpolation_points",
@@ -207,14 +208,15 @@ def petsc_vec(u: Any) -> Any:
     return u.vector if LEGACY else u.x.petsc_vec
 
 
-def _bb_tree(mesh: Any) -> Any:
+def bb_tree(mesh: Any) -> Any:
+    """Bounding-box tree of the mesh's cells (build once, reuse for point evaluation)."""
     tdim = mesh.topology.dim
     if LEGACY:
         return geometry.BoundingBoxTree(mesh, tdim)
     return geometry.bb_tree(mesh, tdim)
 
 
-def eval_points(u: Any, points: np.ndarray) -> np.ndarray:
+def eval_points(u: Any, points: np.ndarray, tree: Any = None) -> np.ndarray:
     """Evaluate Function ``u`` at physical ``points`` (shape (m, 2) or (m, 3)), on every rank.
 
     Each point is evaluated on the lowest rank that owns a cell containing it and the
@@ -225,7 +227,7 @@ def eval_points(u: Any, points: np.ndarray) -> np.ndarray:
     comm = mesh.comm
     pts = np.zeros((len(points), 3))
     pts[:, : np.asarray(points).shape[1]] = points
-    tree = _bb_tree(mesh)
+    tree = bb_tree(mesh) if tree is None else tree
     if LEGACY:
         cand = geometry.compute_collisions(tree, pts)
     else:

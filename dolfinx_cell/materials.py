@@ -16,7 +16,6 @@ reproduces the thesis's own approach so that the two can be compared.
 
 from __future__ import annotations
 
-import math
 import numbers
 import sys
 import warnings
@@ -24,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any, Union
 
 from .fields import Field, as_field
+from .validation import check_nu, check_positive
 
 __all__ = [
     "Branch",
@@ -44,11 +44,7 @@ Param = Union[float, Field]
 
 def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
     if isinstance(value, numbers.Real):
-        v = float(value)
-        ok = v >= 0 if allow_zero else v > 0
-        if not ok or not math.isfinite(v):
-            bound = ">= 0" if allow_zero else "> 0"
-            raise ValueError(f"{name} must be finite and {bound}, got {name}={value}")
+        check_positive(name, value, allow_zero)
     elif isinstance(value, Field):
         low = value.positive_bound()
         if low is not None and (low < 0 or (low == 0 and not allow_zero)):
@@ -58,11 +54,6 @@ def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
             )
     else:
         raise TypeError(f"{name} must be a number or a Field, got {type(value).__name__}")
-
-
-def _check_nu(nu: Any) -> None:
-    if not isinstance(nu, numbers.Real) or not -1.0 < float(nu) < 0.5:
-        raise ValueError(f"nu must lie in (-1, 0.5), got nu={nu}")
 
 
 @dataclass(frozen=True)
@@ -89,7 +80,7 @@ class GeneralizedMaxwell:
     extra: dict = field(default_factory=dict, compare=False)  # the model's physical parameters
 
     def __post_init__(self) -> None:
-        _check_nu(self.nu)
+        check_nu(self.nu)
         _check_positive("mu_inf", self.mu_inf, allow_zero=True)
         _check_positive("eta_inf", self.eta_inf, allow_zero=True)
         for i, b in enumerate(self.branches):
@@ -114,11 +105,6 @@ class GeneralizedMaxwell:
         """True when the response does not depend on time."""
         return not self.has_history and not self.has_dashpot
 
-    @property
-    def is_fluid(self) -> bool:
-        """True when there is no equilibrium spring (unbounded creep)."""
-        return _is_zero(self.mu_inf)
-
     def parameters(self) -> dict[str, Param]:
         """All parameters by name: ``mu_inf``, ``eta_inf``, ``mu_<j>``, ``tau_<j>``."""
         out: dict[str, Param] = {"mu_inf": self.mu_inf, "eta_inf": self.eta_inf}
@@ -131,13 +117,6 @@ class GeneralizedMaxwell:
     def time_dependent(self) -> bool:
         """Whether any parameter changes in time (remodeling)."""
         return any(as_field(p).time_dependent for p in self.parameters().values())
-
-    def instantaneous_modulus(self) -> float:
-        """µ∞ + Σ µ_j for constant parameters (the glassy modulus; inf with a dashpot)."""
-        if self.has_dashpot:
-            return math.inf
-        moduli = [self.mu_inf] + [b.modulus for b in self.branches]
-        return sum(as_field(m).value(0.0) for m in moduli)
 
 
 def _is_zero(p: Param) -> bool:

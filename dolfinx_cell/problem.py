@@ -90,6 +90,7 @@ class Simulation:
         self.body = body if body is not None else meshes.build(g.kind, comm, g.mesh, **g.size)
         self.timings: dict[str, float] = {"mesh": _time.perf_counter() - t0}
         self.mesh = self.body.mesh
+        self._tree: Any = None  # bounding-box tree for point_values, built on first use
         self._build()
 
     # ------------------------------------------------------------------ building
@@ -256,7 +257,9 @@ class Simulation:
 
     def point_values(self, points: np.ndarray) -> np.ndarray:
         """Displacement at physical (r, z) points, identical on every rank."""
-        return compat.eval_points(self.u, np.asarray(points, dtype=float))
+        if self._tree is None:  # the mesh does not move: one tree serves every call
+            self._tree = compat.bb_tree(self.mesh)
+        return compat.eval_points(self.u, np.asarray(points, dtype=float), self._tree)
 
     def stress(self) -> Any:
         """UFL expression of the total stress tensor at the current state (elastic part
@@ -267,8 +270,3 @@ class Simulation:
         """∫ expr 2πr ds over a named boundary, summed over ranks."""
         form = fem.form(expr * self.kin.weight() * self.ds(self.body.facets[boundary]))
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
-
-    def locate(self, boundary: str) -> np.ndarray:
-        """Facet indices of a named boundary (local)."""
-        return self._facets(boundary)
-

@@ -300,7 +300,7 @@ def test_stress_matches_fd_of_displacement(n: int, nu: float) -> None:
         (lambda: sphere_solution(2, 0.3, G=0.0), "G must be > 0, got G=0.0"),
         (lambda: sphere_solution(2, 0.3, E=1.0, G=1.0), "exactly one of E or G"),
         (lambda: sphere_solution(2, 0.3, r0=0.0), "r0 must be > 0"),
-        (lambda: sphere_solution(2, 0.3, sigma0=math.inf), "sigma0 must be a finite"),
+        (lambda: sphere_solution(2, 0.3, sigma0=math.inf), "sigma0 must be finite"),
         (lambda: SphereSolution(n=5, nu=0.3, G=1.0, sigma0=1.0), "n=5"),
         (lambda: SphereSolution(n=2, nu=0.3, G=-1.0, sigma0=1.0), "G must be > 0"),
         (lambda: prony_creep(1.0, [(0.0, 1.0)], -1.0), "mu_inf must be >= 0, got mu_inf=-1.0"),

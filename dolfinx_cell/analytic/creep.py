@@ -42,6 +42,8 @@ import numpy as np
 import scipy.linalg
 import scipy.special
 
+from ..validation import check_finite, check_positive
+
 __all__ = [
     "CreepCompliance",
     "PronyParameters",
@@ -56,38 +58,6 @@ __all__ = [
 ]
 
 
-def _as_float(name: str, value: object, requirement: str) -> float:
-    """Convert ``value`` to float or raise ``ValueError`` naming the field."""
-    try:
-        return float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {requirement}, got {name}={value!r}") from None
-
-
-def _positive(name: str, value: object) -> float:
-    """Return ``value`` as float, raising ``ValueError`` unless finite and > 0."""
-    out = _as_float(name, value, "> 0")
-    if not (math.isfinite(out) and out > 0.0):
-        raise ValueError(f"{name} must be > 0, got {name}={value!r}")
-    return out
-
-
-def _nonnegative(name: str, value: object) -> float:
-    """Return ``value`` as float, raising ``ValueError`` unless finite and >= 0."""
-    out = _as_float(name, value, ">= 0")
-    if not (math.isfinite(out) and out >= 0.0):
-        raise ValueError(f"{name} must be >= 0, got {name}={value!r}")
-    return out
-
-
-def _finite(name: str, value: object) -> float:
-    """Return ``value`` as float, raising ``ValueError`` unless finite."""
-    out = _as_float(name, value, "finite")
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {name}={value!r}")
-    return out
-
-
 def _ramp(rate: np.ndarray, t: np.ndarray) -> np.ndarray:
     """``(1 - exp(-rate t)) / rate`` (``= t`` for ``rate = 0``), cancellation-free."""
     return t * scipy.special.exprel(-rate * t)
@@ -99,7 +69,7 @@ def _with_recovery(
     """Creep under ``sigma0`` from ``t = 0``, unloaded at ``t_off`` if given."""
     history: list[tuple[float, float]] = [(0.0, sigma0)]
     if t_off is not None:
-        history.append((_positive("t_off", t_off), 0.0))
+        history.append((check_positive("t_off", t_off), 0.0))
     return _superpose(compliance, t, history)
 
 
@@ -119,11 +89,11 @@ class PronyParameters:
 
     def __post_init__(self) -> None:
         """Validate the parameters (raises ``ValueError``)."""
-        _nonnegative("mu_inf", self.mu_inf)
-        _nonnegative("eta_inf", self.eta_inf)
+        check_positive("mu_inf", self.mu_inf, allow_zero=True)
+        check_positive("eta_inf", self.eta_inf, allow_zero=True)
         for j, (mu, tau) in enumerate(self.branches):
-            _positive(f"branches[{j}] mu", mu)
-            _positive(f"branches[{j}] tau", tau)
+            check_positive(f"branches[{j}] mu", mu)
+            check_positive(f"branches[{j}] tau", tau)
         total = float(self.mu_inf) + sum(float(mu) for mu, _ in self.branches)
         if self.eta_inf == 0.0 and total == 0.0:
             raise ValueError(
@@ -248,8 +218,8 @@ def _superpose(
     previous_sigma = 0.0
     previous_time = -math.inf
     for i, (t_start, sigma) in enumerate(history):
-        t_start = _finite(f"sigma_history[{i}] t_start", t_start)
-        sigma = _finite(f"sigma_history[{i}] sigma", sigma)
+        t_start = check_finite(f"sigma_history[{i}] t_start", t_start)
+        sigma = check_finite(f"sigma_history[{i}] sigma", sigma)
         if t_start <= previous_time:
             raise ValueError(
                 "sigma_history start times must be strictly increasing, got "
@@ -297,15 +267,15 @@ def prony_creep(
 
 def sls_as_prony(mu0: float, mu1: float, eta1: float) -> PronyParameters:
     """Standard linear solid: spring ``mu0`` parallel to Maxwell (``mu1``, ``eta1``)."""
-    mu1 = _positive("mu1", mu1)
+    mu1 = check_positive("mu1", mu1)
     return PronyParameters(
-        mu_inf=_positive("mu0", mu0), branches=((mu1, _positive("eta1", eta1) / mu1),)
+        mu_inf=check_positive("mu0", mu0), branches=((mu1, check_positive("eta1", eta1) / mu1),)
     )
 
 
 def kv_as_prony(E: float, eta: float) -> PronyParameters:
     """Kelvin-Voigt solid: spring ``E`` parallel to dashpot ``eta``."""
-    return PronyParameters(mu_inf=_positive("E", E), eta_inf=_positive("eta", eta))
+    return PronyParameters(mu_inf=check_positive("E", E), eta_inf=check_positive("eta", eta))
 
 
 def fluid3_as_prony(k: float, eta1: float, eta2: float) -> PronyParameters:
@@ -317,9 +287,9 @@ def fluid3_as_prony(k: float, eta1: float, eta2: float) -> PronyParameters:
     ``eta_inf = eta1 eta2/(eta1+eta2)``, ``tau_M = (eta1+eta2)/k`` and
     ``mu_M = k eta1**2/(eta1+eta2)**2`` (and no equilibrium spring).
     """
-    k = _positive("k", k)
-    eta1 = _positive("eta1", eta1)
-    eta2 = _positive("eta2", eta2)
+    k = check_positive("k", k)
+    eta1 = check_positive("eta1", eta1)
+    eta2 = check_positive("eta2", eta2)
     total = eta1 + eta2
     return PronyParameters(
         mu_inf=0.0,
@@ -349,16 +319,16 @@ def sls_creep(
     Returns:
         Strain at ``t``.
     """
-    mu0 = _positive("mu0", mu0)
-    mu1 = _positive("mu1", mu1)
-    eta1 = _positive("eta1", eta1)
+    mu0 = check_positive("mu0", mu0)
+    mu1 = check_positive("mu1", mu1)
+    eta1 = check_positive("eta1", eta1)
     tau_c = eta1 * (mu0 + mu1) / (mu0 * mu1)
     compliance = CreepCompliance(
         j0=1.0 / (mu0 + mu1),
         weights=(mu1 / ((mu0 + mu1) * mu0 * tau_c),),
         rates=(1.0 / tau_c,),
     )
-    return _with_recovery(compliance, t, _finite("sigma0", sigma0), t_off)
+    return _with_recovery(compliance, t, check_finite("sigma0", sigma0), t_off)
 
 
 def kv_creep(
@@ -380,10 +350,10 @@ def kv_creep(
     Returns:
         Strain at ``t``.
     """
-    E = _positive("E", E)
-    eta = _positive("eta", eta)
+    E = check_positive("E", E)
+    eta = check_positive("eta", eta)
     compliance = CreepCompliance(j0=0.0, weights=(1.0 / eta,), rates=(E / eta,))
-    return _with_recovery(compliance, t, _finite("sigma0", sigma0), t_off)
+    return _with_recovery(compliance, t, check_finite("sigma0", sigma0), t_off)
 
 
 def fluid3_creep(
@@ -410,8 +380,8 @@ def fluid3_creep(
     Returns:
         Strain at ``t``.
     """
-    k = _positive("k", k)
-    eta1 = _positive("eta1", eta1)
-    eta2 = _positive("eta2", eta2)
+    k = check_positive("k", k)
+    eta1 = check_positive("eta1", eta1)
+    eta2 = check_positive("eta2", eta2)
     compliance = CreepCompliance(j0=0.0, weights=(1.0 / eta1, 1.0 / eta2), rates=(0.0, k / eta2))
-    return _with_recovery(compliance, t, _finite("sigma0", sigma0), t_off)
+    return _with_recovery(compliance, t, check_finite("sigma0", sigma0), t_off)

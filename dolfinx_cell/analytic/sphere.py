@@ -39,11 +39,12 @@ system for ``(a_m, b_m)``; for ``m = 0`` only ``a_0`` appears.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
+
+from ..validation import check_even_n, check_finite, check_nu, check_positive
 
 __all__ = [
     "SphereSolution",
@@ -51,51 +52,6 @@ __all__ = [
     "legendre_and_derivative",
     "sphere_solution",
 ]
-
-
-def _check_n(n: object) -> int:
-    """Return ``n`` as an int after checking it is an even integer >= 0."""
-    if (
-        isinstance(n, bool)
-        or not isinstance(n, numbers.Integral)
-        or int(n) < 0
-        or int(n) % 2 != 0
-    ):
-        raise ValueError(f"n must be an even integer >= 0, got n={n!r}")
-    return int(n)
-
-
-def _check_nu(nu: object) -> float:
-    """Return ``nu`` as a float after checking ``-1 < nu < 0.5``."""
-    try:
-        value = float(nu)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"nu must lie in (-1, 0.5), got nu={nu!r}") from None
-    if not (-1.0 < value < 0.5):
-        raise ValueError(f"nu must lie in (-1, 0.5), got nu={nu!r}")
-    return value
-
-
-def _check_positive(name: str, value: object) -> float:
-    """Return ``value`` as a float after checking it is finite and > 0."""
-    try:
-        out = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be > 0, got {name}={value!r}") from None
-    if not (math.isfinite(out) and out > 0.0):
-        raise ValueError(f"{name} must be > 0, got {name}={value!r}")
-    return out
-
-
-def _check_finite(name: str, value: object) -> float:
-    """Return ``value`` as a float after checking it is finite."""
-    try:
-        out = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite real number, got {name}={value!r}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be a finite real number, got {name}={value!r}")
-    return out
 
 
 def cos_power_legendre(n: int) -> dict[int, Fraction]:
@@ -116,7 +72,7 @@ def cos_power_legendre(n: int) -> dict[int, Fraction]:
     Raises:
         ValueError: If ``n`` is not an even integer >= 0.
     """
-    n = _check_n(n)
+    n = check_even_n(n)
     coeffs: dict[int, Fraction] = {}
     for m in range(0, n + 1, 2):
         k = (n - m) // 2
@@ -178,11 +134,11 @@ class SphereSolution:
 
     def __post_init__(self) -> None:
         """Validate the parameters (raises ``ValueError``)."""
-        _check_n(self.n)
-        _check_nu(self.nu)
-        _check_positive("G", self.G)
-        _check_finite("sigma0", self.sigma0)
-        _check_positive("r0", self.r0)
+        check_even_n(self.n)
+        check_nu(self.nu)
+        check_positive("G", self.G)
+        check_finite("sigma0", self.sigma0)
+        check_positive("r0", self.r0)
 
     def modes(self) -> dict[int, tuple[float, float]]:
         """Nondimensional Lur'e constants for every even mode ``m <= n``.
@@ -348,20 +304,20 @@ def sphere_solution(
     Raises:
         ValueError: For invalid parameters or if both ``E`` and ``G`` are given.
     """
-    n = _check_n(n)
-    nu_f = _check_nu(nu)
+    n = check_even_n(n)
+    nu_f = check_nu(nu)
     if E is not None and G is not None:
         raise ValueError(f"give exactly one of E or G, got E={E!r} and G={G!r}")
     if E is not None:
-        shear = _check_positive("E", E) / (2.0 * (1.0 + nu_f))
+        shear = check_positive("E", E) / (2.0 * (1.0 + nu_f))
     elif G is not None:
-        shear = _check_positive("G", G)
+        shear = check_positive("G", G)
     else:
         shear = 1.0
     return SphereSolution(
         n=n,
         nu=nu_f,
         G=shear,
-        sigma0=_check_finite("sigma0", sigma0),
-        r0=_check_positive("r0", r0),
+        sigma0=check_finite("sigma0", sigma0),
+        r0=check_positive("r0", r0),
     )

@@ -46,6 +46,7 @@ from ..fields import TimeFunction, as_field, load_step, step
 from ..loads import NormalTraction, Symmetry
 from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
+from ..validation import check_nu
 
 __all__ = ["BlockParams", "MODELS", "add_arguments", "block_material", "block_scene",
            "exact_strain", "load_history", "main", "params_from_args", "run_block"]
@@ -101,8 +102,7 @@ class BlockParams:
                     raise ValueError(f"prony_terms[{j}] modulus must be > 0, got {m}")
                 if not (math.isfinite(t) and t > 0):
                     raise ValueError(f"prony_terms[{j}] tau must be > 0, got {t}")
-        if not (isinstance(self.nu, (int, float)) and -1.0 < self.nu < 0.5):
-            raise ValueError(f"nu must lie in (-1, 0.5), got nu={self.nu}")
+        check_nu(self.nu)
         if not (math.isfinite(self.sigma0)):
             raise ValueError(f"sigma0 must be finite, got sigma0={self.sigma0}")
         if not (math.isfinite(self.dt) and self.dt > 0):

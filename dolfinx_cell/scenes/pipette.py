@@ -44,6 +44,7 @@ from ..loads import NormalTraction, Symmetry
 from ..materials import kelvin_voigt
 from ..obstacles import Cone
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
+from ..validation import check_nu
 from .pipette_output import RunFiles, deformed_triangles
 
 __all__ = ["DYN_PER_CM2", "Deformation", "PipetteParams", "ValidityStop", "add_arguments",
@@ -95,8 +96,7 @@ class PipetteParams:
         if self.entry_radius is not None and self.entry_radius < self.radius:
             raise ValueError(f"entry_radius={self.entry_radius} is smaller than the cell radius "
                              f"{self.radius}: the cell cannot start at first contact")
-        if not -1.0 < self.nu < 0.5:
-            raise ValueError(f"nu must lie in (-1, 0.5), got nu={self.nu}")
+        check_nu(self.nu)
         for name in ("dp_initial", "dp"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):

@@ -19,6 +19,7 @@ from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import elastic
 from ..observables import AxisStrains
 from ..scene import Discretization, Geometry, Outputs, Scene
+from ..validation import check_even_n, check_nu
 
 __all__ = [
     "SphereParams",
@@ -48,10 +49,8 @@ class SphereParams:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
-        if not isinstance(self.n, (int, np.integer)) or self.n < 0 or self.n % 2:
-            raise ValueError(f"n must be an even integer >= 0, got n={self.n}")
-        if not -1.0 < self.nu < 0.5:
-            raise ValueError(f"nu must lie in (-1, 0.5), got nu={self.nu}")
+        check_even_n(self.n)
+        check_nu(self.nu)
         if not self.G > 0:
             raise ValueError(f"G must be > 0, got G={self.G}")
         if not self.radius > 0:
@@ -204,8 +203,7 @@ def params_from_args(args) -> SphereParams:
 
     if args.E is not None and not (math.isfinite(args.E) and args.E > 0):
         raise ValueError(f"E must be > 0, got E={args.E}")
-    if not -1.0 < args.nu < 0.5:  # before G = E / (2(1 + nu)) is formed
-        raise ValueError(f"nu must lie in (-1, 0.5), got nu={args.nu}")
+    check_nu(args.nu)  # before G = E / (2(1 + nu)) is formed
     d = SphereParams()
     if args.h_surface is None:
         hs = d.h_surface

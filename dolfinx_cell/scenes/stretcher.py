@@ -40,6 +40,7 @@ from ..fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, ste
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import GeneralizedMaxwell, fluid3
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
+from ..validation import check_even_n, check_nu
 
 __all__ = [
     "PARAMETER_SETS",
@@ -88,9 +89,7 @@ class StretcherParams:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (before any mesh or solve)."""
-        if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) \
-                or self.n < 0 or self.n % 2:
-            raise ValueError(f"n must be an even integer >= 0, got n={self.n}")
+        check_even_n(self.n)
         if not 0.0 < self.cortex < 1.0:
             raise ValueError(f"cortex fraction must lie in (0, 1), got cortex={self.cortex}")
         if not (math.isfinite(self.t_load) and self.t_load > 0):
@@ -110,8 +109,7 @@ class StretcherParams:
             raise ValueError(f"sigma0 must be > 0, got sigma0={self.sigma0}")
         if not (math.isfinite(self.radius) and self.radius > 0):
             raise ValueError(f"radius must be > 0, got radius={self.radius}")
-        if not -1.0 < self.nu < 0.5:
-            raise ValueError(f"nu must lie in (-1, 0.5), got nu={self.nu}")
+        check_nu(self.nu)
         if not 0 < self.h <= 1.0:
             raise ValueError(f"h must lie in (0, 1] (a fraction of the radius), got h={self.h}")
         if self.h_surface is not None and not 0 < self.h_surface <= self.h:
