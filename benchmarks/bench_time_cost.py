@@ -42,7 +42,7 @@ from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scene import Discretization, Geometry, Scene, TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, block_scene, exact_strain
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains
-from meshes import MeshSpec
+from dolfinx_cell.meshes import MeshSpec
 
 COMM = MPI.COMM_WORLD
 MU0, MU1, ETA1, NU = 0.1, 0.2, 2.0, 0.49
@@ -61,7 +61,7 @@ def _timed_run(sim: Simulation, observe) -> dict:
     values = []
 
     def cb(s):
-        values.append((s.t, s._after_jump, observe(s)))
+        values.append((s.t, s.after_jump, observe(s)))
 
     t0 = time.perf_counter()
     sim.run(cb)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-import meshes
+from dolfinx_cell import meshes
 from dolfinx_cell.io import check_writable, save_figure, write_csv
 from dolfinx_cell.scenes.sphere import SphereParams, run_sphere, sphere_scene
 
@@ -52,7 +52,7 @@ def say(*args):
 # +
 for degree in sweep:
     for n in LOADS:
-        run_sphere(SphereParams(n=n, nu=NU, degree=degree, h=0.5, h_surface=None), comm)
+        run_sphere(SphereParams(n=n, nu=NU, degree=degree, h=0.5, h_surface=None), comm=comm)
 # -
 
 # ## The sweep
@@ -71,7 +71,7 @@ for degree, hs in sweep.items():
         err, t_asm, t_solve, t_total = 0.0, 0.0, 0.0, 0.0
         for n in LOADS:
             r = run_sphere(SphereParams(n=n, nu=NU, degree=degree, h=h, h_surface=h / 5),
-                           comm, body=body)
+                           comm=comm, body=body)
             err = max(err, r["rel_error_axis"], r["rel_error_equator"])
             t_asm += r["assembly_seconds"] / len(LOADS)
             t_solve += r["solve_seconds"] / len(LOADS)

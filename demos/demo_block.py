@@ -39,7 +39,7 @@ def say(*args):
 
 # +
 for l_step in (1, 0):
-    r = run_block(BlockParams(dt=0.5, t_end=t_end, l_step=l_step), comm)
+    r = run_block(BlockParams(dt=0.5, t_end=t_end, l_step=l_step), comm=comm)
     say(f"SLS, L_step = {l_step}: max relative error {r['max_rel_error']:.2e} (thesis: 9.5e-02)")
 # -
 
@@ -50,7 +50,7 @@ rows, series = [], {}
 for model in MODELS:
     errs = []
     for dt in dts:
-        r = run_block(BlockParams(model=model, dt=dt, t_end=t_end, t_off=t_end / 2), comm)
+        r = run_block(BlockParams(model=model, dt=dt, t_end=t_end, t_off=t_end / 2), comm=comm)
         errs.append(r["max_rel_error"])
         rows.append([model, dt, r["max_rel_error"], r["counters"]["factorizations"]])
         if dt == 0.5:

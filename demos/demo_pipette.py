@@ -40,7 +40,7 @@ comm = MPI.COMM_WORLD
 quick = os.environ.get("DOLFINX_CELL_QUICK", "") not in ("", "0")
 out = Path(os.environ.get("DOLFINX_CELL_OUT", "results")) / "demo_pipette"
 check_writable(out, comm)
-base = PipetteParams(dt=2.0, h=1.2, h_surface=0.6) if quick else PipetteParams()
+base = PipetteParams(dt=2.0, h=0.3, h_surface=0.15) if quick else PipetteParams()
 t0 = time.perf_counter()
 # -
 
@@ -189,7 +189,7 @@ res["runs"] = runs
 
 # ## Penalty against multipliers
 #
-# The alternative contact method adds a penalty term κ⟨−g⟩₊ (κ = 10³ E / h_surface)
+# The alternative contact method adds a penalty term κ⟨−g⟩₊ (κ = 10³ E / (h_surface R))
 # solved by a semi-smooth Newton method; it leaves a small penetration of about p/κ. Both
 # solve the passive model at 25 dyn/cm² only (30 s). The displacement difference should
 # be within about 2δ / sin α, δ being the penalty's penetration.
@@ -222,7 +222,8 @@ res["run_time_s"] = time.perf_counter() - t0
 if comm.rank == 0:
     md = ["# Tables 5.2–5.4 regenerated (small strain, exact frictionless contact)", "",
           f"Defaults: R = {base.radius} µm, α = {base.half_angle_deg}°, dt = {base.dt} s, "
-          f"h = {base.h}/{base.h_surface} µm, P{base.degree}. Total run time "
+          f"h = {base.h * base.radius:g}/{base.h_surface * base.radius:g} µm, "
+          f"P{base.degree}. Total run time "
           f"{res['run_time_s']:.0f} s.", ""]
     md.append(table("Table 5.2: passive model", {"passive": res["passive"]}, THESIS))
     md.append(table("Tables 5.3/5.4: temporal model", {t: res[t] for t in taus}, THESIS))

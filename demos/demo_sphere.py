@@ -15,7 +15,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-import meshes
+from dolfinx_cell import meshes
 from dolfinx_cell.io import check_writable, save_figure, write_csv
 from dolfinx_cell.scenes.sphere import SphereParams, run_sphere, sphere_scene
 
@@ -40,7 +40,7 @@ def say(*args):
 
 # +
 p = SphereParams(n=2)
-r = run_sphere(p, comm, out=out)
+r = run_sphere(p, out, comm)
 say(f"dolfinx {r['dolfinx_version']} on {comm.size} rank(s), {r['dofs']} dofs")
 say(f"axial strain      FE {r['strain_axis']:.8f}  exact {r['analytic_axis']:.8f}  "
     f"rel. error {r['rel_error_axis']:.1e}")
@@ -61,7 +61,7 @@ body = meshes.build(g.kind, comm, g.mesh, **g.size)
 rows = []
 say(f"{'n':>3} {'axial':>11} {'exact':>11} {'equatorial':>11} {'exact':>11} {'max rel err':>11}")
 for n in ns:
-    r = run_sphere(SphereParams(n=n), comm, body=body)
+    r = run_sphere(SphereParams(n=n), comm=comm, body=body)
     err = max(r["rel_error_axis"], r["rel_error_equator"])
     rows.append((n, r["strain_axis"], r["analytic_axis"], r["strain_equator"],
                  r["analytic_equator"], err))

@@ -19,7 +19,8 @@ from mpi4py import MPI
 from stretcher_common import QUICK, out_dir, plot_curves, say, summary
 
 from dolfinx_cell.problem import Simulation
-from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene, sphere_strains
+from dolfinx_cell.observables import AxisStrains
+from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
 
 folder = out_dir("stretcher_fig47")
 NS = tuple(range(2, 25, 2))
@@ -54,7 +55,7 @@ for n in NS:
     p = replace(base, n=n)
     sim = Simulation(sphere_scene(p), MPI.COMM_WORLD)
     sim.run()
-    fe = sphere_strains(sim)
+    fe = AxisStrains(sim, p.radius)()
     ex = analytic_strains(p)
     rows.append({"n": n, "fe_axis": fe[0], "fe_perp": fe[1], "exact_axis": ex[0],
                  "exact_perp": ex[1], "rel_err_axis": fe[0] / ex[0] - 1,

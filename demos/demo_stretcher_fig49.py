@@ -39,7 +39,7 @@ rows = []
 for name, n, cortex in CASES:
     folder = out_dir(f"stretcher_fig49/{name}")
     p = base_params(params="table42-2.5s", t_load=2.5, n=n, cortex=cortex, vm_time=2.5)
-    r = run_stretcher(p, folder=folder, keep_map=True)
+    r = run_stretcher(p, folder, keep_map=True)
     m = r.pop("vm_map")
     plot_vm_map(folder / "fig49.png", m, r, f"n = {n}, cortex {100 * cortex:.0f} %, t = 2.5 s")
     rows.append({"case": name, "n": n, "cortex": cortex, "vm_max": r["vm_max"],

@@ -1,13 +1,19 @@
 """Command line: ``python -m dolfinx_cell <scene> [options]``.
 
-Each scene lives in a module ``dolfinx_cell/scenes/<scene>.py`` that provides
-``add_arguments(parser)`` and ``main(args) -> dict``; the module is imported only when
-its scene is asked for. Adding a scene is one line in :data:`SCENES`.
+Each scene lives in a module ``dolfinx_cell/scenes/<scene>.py`` that provides ``Params``
+(its frozen parameter dataclass), ``run(params, out) -> dict`` and, where an option is
+not ``--field-name``, ``FLAGS`` (field -> option); the module is imported only when its
+scene is asked for. The scene's options are generated from ``Params``
+(:mod:`dolfinx_cell.params`): a new parameter is one dataclass field. Adding a scene is
+one line in :data:`SCENES`.
 
 Options every scene gets: ``--out DIR`` (write files there; without it nothing is
 written) and ``--json`` (print the result as one JSON object on stdout, rank 0 only).
 Bad input is reported as one line ``dolfinx_cell: error: <message>`` on stderr with
-exit status 2, before anything is solved.
+exit status 2, before anything is solved. A solve that fails is one line
+``dolfinx_cell: run failed: <message>`` with status 1; a run that stopped because its
+model left its range (:class:`~dolfinx_cell.errors.ValidityStop`) is one line
+``dolfinx_cell: <reason>`` with status 1 (its files are complete up to the stop).
 """
 
 from __future__ import annotations
@@ -21,9 +27,10 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from . import PROGRESS_ENV
-from .errors import SolverError
+from .errors import SolverError, ValidityStop
+from .params import add_params_arguments, params_from_namespace
 
-__all__ = ["SCENES", "main", "run"]
+__all__ = ["SCENES", "UsageError", "main", "parse_params", "run"]
 
 PROG = "dolfinx_cell"
 
@@ -74,21 +81,33 @@ def _load(scene: str) -> Any:
                 f"scene '{scene}' is not available: module {module} is missing"
             ) from None
         raise
-    for attr in ("add_arguments", "main"):
+    for attr in ("Params", "run"):
         if not hasattr(mod, attr):
             raise UsageError(f"scene '{scene}' is not available: {module} has no {attr}()")
     return mod
 
 
 def _scene_parser(scene: str, mod: Any) -> _Parser:
+    """The options of one scene: its Params fields, then --out, --json, --progress."""
     p = _Parser(prog=f"{PROG} {scene}", description=SCENES[scene][1])
-    mod.add_arguments(p)
+    add_params_arguments(p, mod.Params, getattr(mod, "FLAGS", None))
     p.add_argument("--out", default=None, metavar="DIR",
-                   help="write summary.json and XDMF fields into DIR (default: write nothing)")
+                   help=f"write {scene}.json, {scene}.csv and XDMF fields into DIR "
+                        "(default: write nothing)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--progress", action="store_true",
                    help="report the time steps on stderr (rank 0) as the run goes")
     return p
+
+
+def parse_params(scene: str, argv: Sequence[str]) -> Any:
+    """The scene's ``Params`` built (and so validated) from its options ``argv``.
+
+    Raises:
+        UsageError, ValueError: bad input, in one line.
+    """
+    mod = _load(scene)
+    return params_from_namespace(mod.Params, _scene_parser(scene, mod).parse_args(list(argv)))
 
 
 def run(argv: Sequence[str]) -> dict:
@@ -109,7 +128,7 @@ def run(argv: Sequence[str]) -> dict:
     args = _scene_parser(ns.scene, mod).parse_args(list(argv[1:]))
     if args.progress:
         os.environ[PROGRESS_ENV] = "1"
-    result = mod.main(args)
+    result = mod.run(params_from_namespace(mod.Params, args), args.out)
     if _rank() == 0:
         if args.json:
             print(json.dumps(result, sort_keys=True, default=float), flush=True)
@@ -130,6 +149,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             msg = " ".join(str(exc).split())  # one line
             print(f"{PROG}: error: {msg}", file=sys.stderr, flush=True)
         return 2
+    except ValidityStop as stop:  # the model left its range: the files are complete
+        if _rank() == 0:
+            print(f"{PROG}: {' '.join(str(stop).split())}", file=sys.stderr, flush=True)
+        return 1
     except SolverError as exc:  # a solve that did not converge, after the input was valid
         if os.environ.get("DOLFINX_CELL_DEBUG") == "1":
             raise

@@ -4,7 +4,8 @@
 solve honours the scene's obstacles (:mod:`dolfinx_cell.obstacles`). Without contact the
 step is K u = f (K with the symmetry conditions). The gap g = n · (x + u − p) is measured
 in the current configuration; for the straight walls used here it is affine in u.
-``method="penalty"`` builds :class:`dolfinx_cell.penalty.PenaltySimulation` instead.
+``method="penalty"`` is solved by :class:`dolfinx_cell.penalty.PenaltySimulation`;
+:func:`~dolfinx_cell.factory.make_simulation` picks the class from ``scene.contact``.
 
 Multipliers: node-wise g_i ≥ 0 on the nodes of Γc, λ_i ≥ 0 (nodal force along n), λ_i g_i
 = 0, by the primal–dual active-set (semi-smooth Newton) method: for the active set 𝒜
@@ -33,7 +34,6 @@ down to ``dt_min``; below it :class:`ContactError` names the time and the residu
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -45,45 +45,13 @@ from petsc4py import PETSc
 
 from . import compat
 from .problem import Simulation
-from .scene import Scene
+from .scene import ContactSettings, Scene
 from .solvers import SolverError, lu_solver_type
 
 __all__ = ["ContactError", "ContactSettings", "ContactSimulation"]
 
-METHODS = ("lagrange", "penalty")
-
-
 class ContactError(SolverError):
     """The contact solve failed (message: one line with time and residual)."""
-
-
-@dataclass(frozen=True)
-class ContactSettings:
-    """How contact is enforced and solved."""
-
-    method: str = "lagrange"  # lagrange | penalty
-    boundaries: tuple[str, ...] = ()  # names of the potential contact boundary Γc
-    penalty: float = 0.0  # penalty stiffness κ (stress per length); > 0 for "penalty"
-    length_scale: float = 1.0  # body size L: tolerances and penetration are relative to it
-    gap_tol: float = 1e-10  # a node enters contact when g < −gap_tol·L
-    rtol: float = 1e-10  # Newton: ‖R‖ ≤ rtol·‖f‖ (penalty)
-    max_iterations: int = 50  # Newton / active-set iterations per step
-    dt_min: float = 1e-3  # smallest step after halving (time units of the scene)
-
-    def validate(self) -> None:
-        """Raise ValueError naming the first bad field."""
-        if self.method not in METHODS:
-            raise ValueError(f"contact method must be one of {METHODS}, got {self.method!r}")
-        if not self.boundaries:
-            raise ValueError("contact boundaries must name at least one boundary, got ()")
-        if self.method == "penalty" and not (math.isfinite(self.penalty) and self.penalty > 0):
-            raise ValueError(f"penalty must be > 0 for the penalty method, got {self.penalty}")
-        for name in ("length_scale", "gap_tol", "rtol", "dt_min"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be > 0, got {name}={v}")
-        if self.max_iterations < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
 
 
 def lu_ksp(comm: MPI.Comm, A: Any) -> Any:
@@ -101,33 +69,26 @@ class ContactSimulation(Simulation):
     """A :class:`Simulation` with frictionless contact against the scene's obstacles.
 
     Args:
-        scene: the experiment; ``scene.obstacles`` holds the walls.
-        contact: method and tolerances.
+        scene: the experiment; ``scene.obstacles`` holds the walls and ``scene.contact``
+            the method and tolerances.
         comm: MPI communicator.
-        body: a prebuilt :class:`meshes.TaggedMesh`.
+        body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh`.
     """
 
     accepts_obstacles = True
 
-    def __new__(cls, scene: Scene, contact: ContactSettings, *args: Any,
-                **kwargs: Any) -> ContactSimulation:
-        # ContactSimulation(scene, settings) with method "penalty" builds the penalty solver.
-        if cls is ContactSimulation and getattr(contact, "method", None) == "penalty":
-            from .penalty import PenaltySimulation
+    method = "lagrange"  # the ContactSettings.method this class solves
 
-            cls = PenaltySimulation
-        return object.__new__(cls)
-
-    def __init__(self, scene: Scene, contact: ContactSettings,
-                 comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
-        contact.validate()
-        if not scene.obstacles:
-            raise ValueError(f"scene {scene.name!r}: contact needs at least one obstacle")
-        self.contact = contact
+    def __init__(self, scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
+        if scene.contact is None or not scene.obstacles:
+            raise ValueError(f"scene {scene.name!r}: contact needs obstacles and "
+                             "Scene.contact settings")
+        if scene.contact.method != self.method:
+            raise ValueError(f"contact method {scene.contact.method!r} is not solved by "
+                             f"{type(self).__name__}; use make_simulation(scene)")
+        self.contact: ContactSettings = scene.contact
         self.obstacles = tuple(scene.obstacles)
         super().__init__(scene, comm, body)
-        self.stats = {"newton_iterations": 0, "active_set_iterations": 0, "step_cuts": 0,
-                      "factorizations": 0}
         self.last: dict[str, float] = {}
         self._setup_contact()
 
@@ -188,7 +149,7 @@ class ContactSimulation(Simulation):
         return float(self.comm.allreduce(v, op=MPI.MAX))
 
     def _step_matrix(self) -> Any:
-        if not getattr(self.solver, "_matrix_current", False):
+        if not self.solver.matrix_current:
             self.solver.assemble_matrix()
         return self.solver.A
 
@@ -214,7 +175,7 @@ class ContactSimulation(Simulation):
             if 0.5 * dt < self.contact.dt_min:
                 raise ContactError(f"contact solve failed at t={t_new:.6g} with dt={dt:.3g} "
                                    f"(dt_min={self.contact.dt_min:g}): {err}") from None
-            self.stats["step_cuts"] += 1
+            self.counters.step_cuts += 1
             self.step(self.t + 0.5 * dt)
             self.step(t_new, after_jump)
 
@@ -235,7 +196,7 @@ class ContactSimulation(Simulation):
             self._activate_nearest()
         u_start = self.u.x.array.copy()
         for it in range(1, c.max_iterations + 1):
-            self.stats["active_set_iterations"] += 1
+            self.counters.active_set_iterations += 1
             self.u.x.array[:] = u_start
             self._solve_active(A, b)
             A.mult(compat.petsc_vec(self.u), self._f)
@@ -320,7 +281,7 @@ class ContactSimulation(Simulation):
         ut = bt.duplicate()
         ksp.solve(bt, ut)
         reason = ksp.getConvergedReason()
-        self.stats["factorizations"] += 1
+        self.counters.factorizations += 1
         if reason <= 0:
             for o in (ksp, Kt, T, bt, xv, ut):
                 o.destroy()
@@ -349,7 +310,9 @@ class ContactSimulation(Simulation):
 
     def contact_nodes(self) -> dict[str, np.ndarray]:
         """Every contact node on every rank (ordered by global index): reference and
-        current position, gap, active flag, nodal force λ and pressure λ / ∫φ 2πr ds."""
+        current position, gap, active flag, nodal force λ, pressure λ / ∫φ 2πr ds, the
+        nodal residual of the balance (K u − f, the walls' reaction; (n, 2)) and whether the
+        node lies on the axis (u_r = 0 there)."""
         g, _ = self.gaps()
         y = self._X + self._node_u()
         # nodes with (almost) no boundary weight, e.g. a P2 vertex on the axis where
@@ -357,12 +320,15 @@ class ContactSimulation(Simulation):
         mref = self._max(float(np.max(self._mass, initial=0.0)))
         ok = self._mass > 1e-9 * mref
         press = np.where(ok, self._lam / np.where(ok, self._mass, 1.0), np.nan)
+        reaction = self._f.getArray().reshape(-1, 2)[self._cn]
         local = np.column_stack([self._gidx.astype(float), self._X, y, g,
-                                 self._act.astype(float), self._lam, press])
-        allrows = np.concatenate(self.comm.allgather(local), axis=0).reshape(-1, 9)
+                                 self._act.astype(float), self._lam, press, reaction,
+                                 self._fixed_r.astype(float)])
+        allrows = np.concatenate(self.comm.allgather(local), axis=0).reshape(-1, 12)
         allrows = allrows[np.argsort(allrows[:, 0], kind="stable")]
         return {"x": allrows[:, 1:3], "y": allrows[:, 3:5], "gap": allrows[:, 5],
-                "active": allrows[:, 6] > 0.5, "force": allrows[:, 7], "pressure": allrows[:, 8]}
+                "active": allrows[:, 6] > 0.5, "force": allrows[:, 7], "pressure": allrows[:, 8],
+                "reaction": allrows[:, 9:11], "on_axis": allrows[:, 11] > 0.5}
 
     def contact_force(self) -> np.ndarray:
         """Total force (2π r-weighted) the walls exert on the body, (F_r, F_z)."""

@@ -22,21 +22,9 @@ import ufl
 from mpi4py import MPI
 
 from . import compat
+from .errors import ValidityStop
 
 __all__ = ["Deformation", "StrainWatch", "ValidityStop", "inversion"]
-
-
-class ValidityStop(RuntimeError):
-    """The small-strain model left its range (inversion, ...): the run was stopped.
-
-    Attributes:
-        result: the result dict up to the stop (as the scene's run function returns it).
-    """
-
-    def __init__(self, message: str, result: dict[str, Any]):
-        """Store the one-line ``message`` and the partial ``result``."""
-        super().__init__(message)
-        self.result = result
 
 
 class Deformation:

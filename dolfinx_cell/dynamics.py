@@ -16,8 +16,8 @@ parameter changes. With inertia the body cannot move in zero time, so a zero-len
 at a load jump only switches the load (the jump acts from the next step). The body starts
 at rest: u = v = a = 0.
 
-:class:`~dolfinx_cell.problem.Simulation` builds this class by itself for a scene whose
-density is positive.
+:func:`~dolfinx_cell.factory.make_simulation` builds this class for a scene whose density
+is positive.
 """
 
 from __future__ import annotations
@@ -59,9 +59,7 @@ class NewmarkSimulation(Simulation):
         self.a_n = fem.Function(self.V, name="acceleration")
         self._known = fem.Function(self.V, name="newmark_known")
         self._tmp = M.createVecLeft()
-        self._dt_matrix: float | None = None
-        self.solver.mass = M
-        self.solver.rhs_hook = self._add_inertia
+        self.solver.add_mass(M, self._add_inertia)
 
     def _add_inertia(self, b: Any) -> None:
         """b += M (c u^n + (4/Δt) v^n + a^n), the inertia of the known state."""
@@ -83,10 +81,7 @@ class NewmarkSimulation(Simulation):
 
     def _solve_step(self, t_new: float, dt: float) -> None:
         c = 1.0 / (self.beta * dt * dt)
-        if dt != self._dt_matrix:
-            self.solver.mass_shift = c
-            self.solver.mark_matrix_changed()
-            self._dt_matrix = dt
+        self.solver.set_mass_shift(c)
         un, vn, an = self.u_n.x.array, self.v_n.x.array, self.a_n.x.array
         cv, ca = 1.0 / (self.beta * dt), 0.5 / self.beta - 1.0
         self._known.x.array[:] = c * un + cv * vn + ca * an

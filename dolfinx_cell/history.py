@@ -49,8 +49,8 @@ from petsc4py import PETSc
 
 from . import compat
 from .fields import FieldContext, TimeFunction, as_field
-from .kinematics import AxisymmetricSmallStrain, elastic_stress
-from .materials import GeneralizedMaxwell
+from .kinematics import Kinematics, elastic_stress
+from .maxwell import GeneralizedMaxwell, is_zero
 from .spaces import QuadratureRule
 
 __all__ = ["MaxwellHistory", "relaxation_factors"]
@@ -111,7 +111,7 @@ class MaxwellHistory:
         material: GeneralizedMaxwell,
         rule: QuadratureRule,
         ctx: FieldContext,
-        kin: AxisymmetricSmallStrain,
+        kin: Kinematics,
     ):
         self.material = material
         self.rule, self.ctx, self.kin = rule, ctx, kin
@@ -201,11 +201,11 @@ class MaxwellHistory:
             return
         t_mid = 0.5 * (t_old + t_new)
         s = self._sample
-        E_eff = s["mu_inf"](t_new)
+        E_eff = s["E_inf"](t_new)
         E_rate = np.zeros(1)
         self._decay, self._gmu = [], []
         for j in range(self._nb):
-            mu_j, tau_j = s[f"mu_{j}"](t_mid), s[f"tau_{j}"](t_mid)
+            mu_j, tau_j = s[f"E_{j}"](t_mid), s[f"tau_{j}"](t_mid)
             decay, g = relaxation_factors(dt / tau_j)
             self._decay.append(decay[:, None])
             self._gmu.append((g * mu_j)[:, None])
@@ -289,10 +289,31 @@ class MaxwellHistory:
         if not self._time_dependent:
             self._predict()
 
+    def internal(self, name: str) -> Any:
+        """The internal variable ``h_<j>`` (stress of Maxwell branch j) as a quadrature field."""
+        names = [f"h_{j}" for j in range(self._nb)]
+        if name not in names:
+            raise ValueError(f"unknown internal variable {name!r}; the material has {names}")
+        return self.h[names.index(name)]
+
+    def spring_stress(self, u: Any) -> Any:
+        """The stress carried by the springs: σ∞ + w Σ h_j, with w = 1 + a/b for a law
+        whose ``spring_ratio`` is (a, b) (the 3pF's spring, see observables), else w = 1."""
+        ratio = self.material.spring_ratio
+        if ratio is None:
+            return self.total_stress(u)
+        a, b = (as_field(v).build(self.ctx) for v in ratio)
+        out = sum((self.kin.to_tensor(hj.function) for hj in self.h[1:]),
+                  self.kin.to_tensor(self.h[0].function)) * (1.0 + a / b)
+        if not is_zero(self.material.E_inf):
+            E_inf = self._fields["E_inf"].build(self.ctx)
+            out = out + elastic_stress(self.kin.strain(u), E_inf, self.material.nu)
+        return out
+
     def total_stress(self, u: Any) -> Any:
         """σ∞ + Σ h_j as a UFL tensor (the dashpot's rate stress is not stored)."""
-        mu_inf = self._fields["mu_inf"].build(self.ctx)
-        out = elastic_stress(self.kin.strain(u), mu_inf, self.material.nu)
+        E_inf = self._fields["E_inf"].build(self.ctx)
+        out = elastic_stress(self.kin.strain(u), E_inf, self.material.nu)
         for hj in self.h:
             out = out + self.kin.to_tensor(hj.function)
         return out

@@ -220,7 +220,7 @@ class XDMFWriter:
         if stress is not None:
             fields.append(self._interpolate("von_mises", von_mises(stress), False))
         for name, value in (extra or {}).items():
-            if name in ("displacement", "von_mises"):
+            if name == "displacement" or (name == "von_mises" and stress is not None):
                 raise ValueError(f"extra field name {name!r} is reserved")
             fields.append(self._interpolate(name, value, False))
         for f in fields:

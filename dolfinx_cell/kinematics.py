@@ -5,9 +5,11 @@ is u = (u_r, u_z). The strain has the four non-zero components
 (ε_rr, ε_zz, ε_θθ = u_r / r, ε_rz), and volume and surface integrals carry the weight
 2πr. Stresses are stored as 4-vectors (σ_rr, σ_zz, σ_θθ, σ_rz).
 
-The :class:`Kinematics` protocol is the seam where finite-strain kinematics will plug
-in: the rest of the package only asks for ``strain``, ``weight`` and the vector/tensor
-conversions.
+The :class:`Kinematics` protocol is the seam where other kinematics plug in (a
+total-Lagrangian finite-strain one, an incremental updated-mesh one): the balance, the
+history and the observers only ask for ``strain``, ``weight`` and the vector/tensor
+conversions of the object the scene chose (``Discretization.kinematics``), built by
+:func:`make_kinematics` from the registry :data:`KINEMATICS`.
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ from typing import Any, Protocol
 import ufl
 
 __all__ = [
+    "KINEMATICS",
     "AxisymmetricSmallStrain",
     "Kinematics",
+    "make_kinematics",
     "elastic_stress",
     "von_mises",
 ]
@@ -27,6 +31,8 @@ __all__ = [
 
 class Kinematics(Protocol):
     """What the balance law needs from a kinematic description."""
+
+    name: str  # the key of this kinematics in KINEMATICS
 
     def strain(self, u: Any) -> Any:
         """Strain tensor (3x3 UFL tensor) of displacement ``u``."""
@@ -44,14 +50,11 @@ class Kinematics(Protocol):
 class AxisymmetricSmallStrain:
     """Linearised axisymmetric kinematics on a mesh in the (r, z) half-plane."""
 
+    name = "small-strain"
+
     def __init__(self, mesh: Any):
         self.mesh = mesh
         self.x = ufl.SpatialCoordinate(mesh)
-
-    @property
-    def r(self) -> Any:
-        """Radial coordinate r = x[0]."""
-        return self.x[0]
 
     def weight(self) -> Any:
         return 2.0 * math.pi * self.x[0]
@@ -63,10 +66,6 @@ class AxisymmetricSmallStrain:
             [[g[0, 0], e_rz, 0.0], [e_rz, g[1, 1], 0.0], [0.0, 0.0, u[0] / self.x[0]]]
         )
 
-    def divergence(self, u: Any) -> Any:
-        """Volumetric strain tr ε = ∂u_r/∂r + ∂u_z/∂z + u_r/r."""
-        return ufl.tr(self.strain(u))
-
     @staticmethod
     def to_vector(t: Any) -> Any:
         return ufl.as_vector([t[0, 0], t[1, 1], t[2, 2], t[0, 1]])
@@ -74,6 +73,17 @@ class AxisymmetricSmallStrain:
     @staticmethod
     def to_tensor(v: Any) -> Any:
         return ufl.as_tensor([[v[0], v[3], 0.0], [v[3], v[1], 0.0], [0.0, 0.0, v[2]]])
+
+
+#: name -> class of every kinematic description a scene can choose
+KINEMATICS: dict[str, type] = {"small-strain": AxisymmetricSmallStrain}
+
+
+def make_kinematics(name: str, mesh: Any) -> Kinematics:
+    """The kinematics ``name`` (a key of :data:`KINEMATICS`) on ``mesh``."""
+    if name not in KINEMATICS:
+        raise ValueError(f"kinematics must be one of {tuple(KINEMATICS)}, got kinematics={name!r}")
+    return KINEMATICS[name](mesh)
 
 
 def elastic_stress(eps: Any, modulus: Any, nu: Any) -> Any:

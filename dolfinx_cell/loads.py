@@ -15,7 +15,7 @@ import ufl
 
 from .fields import TimeFunction, step
 
-__all__ = ["NormalTraction", "Symmetry", "Traction", "cos_power_profile", "uniform"]
+__all__ = ["NormalTraction", "Symmetry", "cos_power_profile"]
 
 #: A spatial profile: a number, or a function of the SpatialCoordinate returning UFL.
 Profile = Union[float, Callable[[Any], Any]]
@@ -46,29 +46,11 @@ class NormalTraction:
 
 
 @dataclass(frozen=True)
-class Traction:
-    """A traction vector t = (t_r(x), t_z(x)) · history(t), independent of the normal."""
-
-    boundaries: tuple[str, ...]  # names of the loaded boundaries
-    components: tuple[Profile, Profile] = (0.0, 0.0)  # (t_r, t_z) profiles
-    history: TimeFunction = _ALWAYS  # dimensionless factor of time
-    label: str = "traction"  # for output
-
-    def traction(self, x: Any, n: Any) -> Any:
-        return ufl.as_vector([_profile(c, x) for c in self.components])
-
-
-@dataclass(frozen=True)
 class Symmetry:
     """u[component] = 0 on a boundary: the axis (component 0) or a symmetry plane."""
 
     boundary: str  # name of the boundary
     component: int  # 0 = u_r, 1 = u_z
-
-
-def uniform(value: float) -> Profile:
-    """A constant profile."""
-    return float(value)
 
 
 def cos_power_profile(sigma0: float, n: int, center: tuple[float, float] = (0.0, 0.0)):

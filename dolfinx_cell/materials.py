@@ -1,6 +1,6 @@
 """Linear viscoelastic material laws in one generalized-Maxwell representation.
 
-Every law is an equilibrium spring of modulus ``mu_inf`` (≥ 0), N Maxwell branches
+Every law is an equilibrium spring of modulus ``E_inf`` (≥ 0), N Maxwell branches
 (modulus µ_j, relaxation time τ_j) and an optional parallel dashpot ``eta_inf``. All
 parts share one Poisson ratio ν, as in the thesis (eq. 36/69): each part's stiffness is
 the isotropic operator D(1, ν) scaled by its modulus (or viscosity). The moduli are
@@ -19,11 +19,9 @@ from __future__ import annotations
 import numbers
 import sys
 import warnings
-from dataclasses import dataclass, field
-from typing import Any, Union
 
-from .fields import Field, as_field
-from .validation import check_nu, check_positive
+from .maxwell import Branch, GeneralizedMaxwell, Param, check_param
+from .series import ConditioningWarning, in_series
 
 __all__ = [
     "Branch",
@@ -38,112 +36,28 @@ __all__ = [
     "thesis_emulation",
 ]
 
-#: A material parameter: a positive number or a field of space and time.
-Param = Union[float, Field]
-
-
-def _check_positive(name: str, value: Any, allow_zero: bool = False) -> None:
-    if isinstance(value, numbers.Real):
-        check_positive(name, value, allow_zero)
-    elif isinstance(value, Field):
-        low = value.positive_bound()
-        if low is not None and (low < 0 or (low == 0 and not allow_zero)):
-            bound = ">= 0" if allow_zero else "> 0"
-            raise ValueError(
-                f"{name} must be {bound} everywhere, got a field whose minimum is {low}"
-            )
-    else:
-        raise TypeError(f"{name} must be a number or a Field, got {type(value).__name__}")
-
-
-@dataclass(frozen=True)
-class Branch:
-    """One Maxwell branch: a spring µ in series with a dashpot η = µ τ."""
-
-    modulus: Param  # spring modulus µ_j (Young's-type)
-    tau: Param  # relaxation time τ_j = η_j / µ_j
-
-    def validate(self, index: int) -> None:
-        _check_positive(f"branches[{index}].modulus", self.modulus)
-        _check_positive(f"branches[{index}].tau", self.tau)
-
-
-@dataclass(frozen=True)
-class GeneralizedMaxwell:
-    """µ∞ spring ∥ N Maxwell branches ∥ η∞ dashpot, all with Poisson ratio ν."""
-
-    nu: float  # Poisson ratio shared by every part
-    mu_inf: Param = 0.0  # equilibrium (long-time) modulus; 0 for a fluid
-    branches: tuple[Branch, ...] = ()  # Maxwell branches
-    eta_inf: Param = 0.0  # parallel dashpot viscosity (Kelvin–Voigt part); 0 for none
-    name: str = "generalized-maxwell"  # label for output
-    extra: dict = field(default_factory=dict, compare=False)  # the model's physical parameters
-
-    def __post_init__(self) -> None:
-        check_nu(self.nu)
-        _check_positive("mu_inf", self.mu_inf, allow_zero=True)
-        _check_positive("eta_inf", self.eta_inf, allow_zero=True)
-        for i, b in enumerate(self.branches):
-            b.validate(i)
-        if _is_zero(self.mu_inf) and not self.branches and _is_zero(self.eta_inf):
-            raise ValueError(
-                "the material has no stiffness: mu_inf, branches and eta_inf are all 0"
-            )
-
-    @property
-    def has_history(self) -> bool:
-        """Whether internal stress variables are needed (any Maxwell branch)."""
-        return bool(self.branches)
-
-    @property
-    def has_dashpot(self) -> bool:
-        """Whether a parallel dashpot is present."""
-        return not _is_zero(self.eta_inf)
-
-    @property
-    def is_elastic(self) -> bool:
-        """True when the response does not depend on time."""
-        return not self.has_history and not self.has_dashpot
-
-    def parameters(self) -> dict[str, Param]:
-        """All parameters by name: ``mu_inf``, ``eta_inf``, ``mu_<j>``, ``tau_<j>``."""
-        out: dict[str, Param] = {"mu_inf": self.mu_inf, "eta_inf": self.eta_inf}
-        for j, b in enumerate(self.branches):
-            out[f"mu_{j}"] = b.modulus
-            out[f"tau_{j}"] = b.tau
-        return out
-
-    @property
-    def time_dependent(self) -> bool:
-        """Whether any parameter changes in time (remodeling)."""
-        return any(as_field(p).time_dependent for p in self.parameters().values())
-
-
-def _is_zero(p: Param) -> bool:
-    return isinstance(p, numbers.Real) and p == 0
-
-
 def elastic(E: Param, nu: float) -> GeneralizedMaxwell:
     """Linear elastic solid of Young's modulus ``E``."""
-    _check_positive("E", E)
-    return GeneralizedMaxwell(nu=nu, mu_inf=E, name="elastic", extra={"E": E})
+    check_param("E", E)
+    return GeneralizedMaxwell(nu=nu, E_inf=E, name="elastic", extra={"E": E})
 
 
-def sls(mu0: Param, mu1: Param, eta1: Param, nu: float) -> GeneralizedMaxwell:
-    """Standard linear solid: spring µ0 ∥ (spring µ1 – dashpot η1) (thesis sect. 3.2.5)."""
-    for k, v in (("mu0", mu0), ("mu1", mu1), ("eta1", eta1)):
-        _check_positive(k, v)
+def sls(E0: Param, E1: Param, eta1: Param, nu: float) -> GeneralizedMaxwell:
+    """Standard linear solid: spring E0 ∥ (spring E1 – dashpot η1) (thesis sect. 3.2.5,
+    where the springs are called µ0, µ1; they are Young's-type moduli)."""
+    for k, v in (("E0", E0), ("E1", E1), ("eta1", eta1)):
+        check_param(k, v)
     return GeneralizedMaxwell(
-        nu=nu, mu_inf=mu0, branches=(Branch(mu1, eta1 / mu1),),
-        name="sls", extra={"mu0": mu0, "mu1": mu1, "eta1": eta1},
+        nu=nu, E_inf=E0, branches=(Branch(E1, eta1 / E1),),
+        name="sls", extra={"E0": E0, "E1": E1, "eta1": eta1},
     )
 
 
 def kelvin_voigt(E: Param, eta: Param, nu: float) -> GeneralizedMaxwell:
     """Kelvin–Voigt solid σ = E ε + η ε̇ (thesis eq. 61), exactly: no Maxwell branch."""
-    _check_positive("E", E)
-    _check_positive("eta", eta)
-    return GeneralizedMaxwell(nu=nu, mu_inf=E, eta_inf=eta, name="kv", extra={"E": E, "eta": eta})
+    check_param("E", E)
+    check_param("eta", eta)
+    return GeneralizedMaxwell(nu=nu, E_inf=E, eta_inf=eta, name="kv", extra={"E": E, "eta": eta})
 
 
 def fluid3(k: Param, eta1: Param, eta2: Param, nu: float) -> GeneralizedMaxwell:
@@ -154,12 +68,12 @@ def fluid3(k: Param, eta1: Param, eta2: Param, nu: float) -> GeneralizedMaxwell:
     µ_M = η1² k / (η1 + η2)² and time τ_M = (η1 + η2) / k, with no equilibrium spring.
     """
     for name, v in (("k", k), ("eta1", eta1), ("eta2", eta2)):
-        _check_positive(name, v)
+        check_param(name, v)
     s = eta1 + eta2  # numbers stay numbers; Field arithmetic stays lazy
     return GeneralizedMaxwell(
-        nu=nu, mu_inf=0.0, eta_inf=eta1 * eta2 / s,
+        nu=nu, E_inf=0.0, eta_inf=eta1 * eta2 / s,
         branches=(Branch(eta1 * eta1 * k / (s * s), s / k),),
-        name="3pf", extra={"k": k, "eta1": eta1, "eta2": eta2},
+        name="3pf", extra={"k": k, "eta1": eta1, "eta2": eta2}, spring_ratio=(eta2, eta1),
     )
 
 
@@ -169,24 +83,22 @@ def burgers(E1: float, eta1: float, E2: float, eta2: float, nu: float) -> Genera
     Reduced exactly to two Maxwell branches and no equilibrium spring by
     :func:`~dolfinx_cell.series.in_series`.
     """
-    from .series import in_series
-
     for name, v in (("E1", E1), ("eta1", eta1), ("E2", E2), ("eta2", eta2)):
-        _check_positive(name, v)
+        check_param(name, v)
     maxwell = GeneralizedMaxwell(nu=nu, branches=(Branch(E1, eta1 / E1),), name="maxwell")
     out = in_series(maxwell, kelvin_voigt(E2, eta2, nu))
     return GeneralizedMaxwell(
-        nu=nu, mu_inf=out.mu_inf, branches=out.branches, eta_inf=out.eta_inf, name="burgers",
+        nu=nu, E_inf=out.E_inf, branches=out.branches, eta_inf=out.eta_inf, name="burgers",
         extra={"E1": E1, "eta1": eta1, "E2": E2, "eta2": eta2},
     )
 
 
 def prony(
-    mu_inf: Param, terms: list[tuple[Param, Param]], nu: float, eta_inf: Param = 0.0
+    E_inf: Param, terms: list[tuple[Param, Param]], nu: float, eta_inf: Param = 0.0
 ) -> GeneralizedMaxwell:
     """General Prony series R(t) = µ∞ + Σ µ_j e^{-t/τ_j} (+ η∞ δ(t)); ``terms`` = [(µ_j, τ_j)]."""
     return GeneralizedMaxwell(
-        nu=nu, mu_inf=mu_inf, branches=tuple(Branch(m, t) for m, t in terms), eta_inf=eta_inf,
+        nu=nu, E_inf=E_inf, branches=tuple(Branch(m, t) for m, t in terms), eta_inf=eta_inf,
         name="prony",
     )
 
@@ -208,11 +120,9 @@ def thesis_emulation(model: str, nu: float, big: float, **p: float) -> Generaliz
     physical spring (E or k): then 1/big + 1/E rounds to 1/E, the emulation stops
     converging, and only the exact constructors remain accurate.
     """
-    _check_positive("big", big)
+    check_param("big", big)
     scale = {"kv": p.get("E"), "3pf": p.get("k")}.get(model)
     if isinstance(scale, numbers.Real) and big * sys.float_info.epsilon > scale:
-        from .series import ConditioningWarning
-
         warnings.warn(
             f"thesis_emulation: big={big:g} exceeds modulus/eps="
             f"{scale / sys.float_info.epsilon:.3g};"
@@ -222,15 +132,13 @@ def thesis_emulation(model: str, nu: float, big: float, **p: float) -> Generaliz
         )
     if model == "kv":
         return GeneralizedMaxwell(
-            nu=nu, mu_inf=p["E"], branches=(Branch(big, p["eta"] / big),), name="kv-emulated"
+            nu=nu, E_inf=p["E"], branches=(Branch(big, p["eta"] / big),), name="kv-emulated"
         )
     if model == "3pf":
-        from .series import in_series
-
         small = p.get("small", 1.0 / big)  # the spring that stands in for "no spring"
         out = in_series(sls(small, big, p["eta1"], nu), sls(p["k"], big, p["eta2"], nu))
         return GeneralizedMaxwell(
-            nu=nu, mu_inf=out.mu_inf, branches=out.branches, eta_inf=out.eta_inf,
+            nu=nu, E_inf=out.E_inf, branches=out.branches, eta_inf=out.eta_inf,
             name="3pf-emulated",
         )
     raise ValueError(f"thesis_emulation: model must be 'kv' or '3pf', got model={model!r}")

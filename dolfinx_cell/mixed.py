@@ -111,10 +111,6 @@ class MixedSimulation(Simulation):
         im = self.W.dofmap.index_map
         return int(im.size_global * self.W.dofmap.index_map_bs)
 
-    def pressure(self) -> Any:
-        """The pressure p = −K tr ε (UFL, from the mixed solution)."""
-        return ufl.split(self.w)[1]
-
     def stress(self) -> Any:
         """σ = 2G dev ε(u) − p I (UFL 3x3 tensor)."""
         u, p = ufl.split(self.w)

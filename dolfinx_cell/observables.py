@@ -26,8 +26,11 @@ and one checks that h = η1/(η1+η2) · s obeys the Maxwell law ḣ + h/τ_M = 
 spring stress is the Maxwell-branch stress scaled pointwise by 1 + η2/η1. (With
 time-dependent η1 the parallel and series forms are no longer the same model; the scaling
 then uses the current η1, which is how the spring of the parallel form is defined.)
-For a material that is not a 3pF, the "spring part" is the stress stored in springs,
-σ∞ + Σ_j h_j (:meth:`Simulation.stress`), which for an elastic solid is the stress.
+The material records this as ``spring_ratio = (η2, η1)``
+(:func:`~dolfinx_cell.materials.fluid3`), and :meth:`Simulation.spring_stress` applies
+it. For a material without a ``spring_ratio``, the "spring part" is the stress stored in
+springs, σ∞ + Σ_j h_j (:meth:`Simulation.stress`), which for an elastic solid is the
+stress.
 
 The maximum is taken over the quadrature points of the owned cells of every rank and
 reported with its polar position (ρ = |x|/R, θ = angle from the laser axis z).
@@ -45,10 +48,9 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from . import compat
-from .fields import as_field
 from .kinematics import von_mises
 
-__all__ = ["AxisStrains", "VonMisesMax", "SpringVonMises", "spring_stress"]
+__all__ = ["AxisStrains", "SpringVonMises", "VonMisesMax"]
 
 
 class AxisStrains:
@@ -82,16 +84,6 @@ class AxisStrains:
         return float(total[0] / self.radius), float(total[1] / self.radius)
 
 
-def spring_stress(sim: Any) -> Any:
-    """UFL tensor of the stress carried by the springs (see the module docstring)."""
-    mat = sim.scene.material
-    if mat.name == "3pf" and len(mat.branches) == 1:
-        eta1 = as_field(mat.extra["eta1"]).build(sim.ctx)
-        eta2 = as_field(mat.extra["eta2"]).build(sim.ctx)
-        return (1.0 + eta2 / eta1) * sim.kin.to_tensor(sim.history.h[0].function)
-    return sim.stress()
-
-
 @dataclass(frozen=True)
 class VonMisesMax:
     """The maximum of a von Mises field and where it lies."""
@@ -115,7 +107,7 @@ class SpringVonMises:
 
     def __init__(self, sim: Any, radius: float):
         self.sim, self.radius = sim, float(radius)
-        self.expr = von_mises(spring_stress(sim))
+        self.expr = von_mises(sim.spring_stress())
         self._eval = sim.rule.compile(self.expr)
         xs = sim.rule.evaluate(ufl.SpatialCoordinate(sim.mesh))[:, :2]
         n_owned = sim.mesh.topology.index_map(sim.mesh.topology.dim).size_local

@@ -1,7 +1,7 @@
 """Frictionless contact by a penalty term, solved with a semi-smooth Newton method.
 
-:class:`PenaltySimulation` is the :class:`~dolfinx_cell.contact.ContactSimulation`
-built for ``ContactSettings(method="penalty")``. The step residual adds the UFL term on
+:class:`PenaltySimulation` is the :class:`~dolfinx_cell.contact.ContactSimulation` of
+``ContactSettings(method="penalty")``. The step residual adds the UFL term on
 the potential contact boundary Γc
 
     R(u; v) = K u − f − ∫_Γc κ ⟨−g(x + u)⟩₊ (n · v) 2πr ds,
@@ -36,13 +36,14 @@ __all__ = ["PenaltySimulation"]
 
 
 class PenaltySimulation(ContactSimulation):
-    """Contact by the penalty term; build it as ``ContactSimulation(scene, settings)``
-    with ``settings.method == "penalty"`` (or directly, with the same arguments)."""
+    """Contact by the penalty term (``scene.contact.method == "penalty"``)."""
+
+    method = "penalty"
 
     def _build_method(self) -> None:
         """The penalty residual and its generalised Jacobian as compiled UFL forms."""
         self._free_axial = not any(con.component == 1 for con in self.scene.constraints)
-        kappa = fem.Constant(self.mesh, PETSc.ScalarType(self.contact.penalty))
+        kappa = fem.Constant(self.mesh, PETSc.ScalarType(self.contact.penalty_stiffness))
         self._kappa = kappa
         x = ufl.SpatialCoordinate(self.mesh)
         u, v, du = self.u, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
@@ -77,7 +78,7 @@ class PenaltySimulation(ContactSimulation):
             if res <= tol:
                 self.last["iterations"] = it - 1
                 return
-            self.stats["newton_iterations"] += 1
+            self.counters.newton_iterations += 1
             self._Kc.zeroEntries()
             fem_petsc.assemble_matrix(self._Kc, self._Jc, bcs=self.bcs, diagonal=0.0)
             self._Kc.assemble()
@@ -88,7 +89,7 @@ class PenaltySimulation(ContactSimulation):
             R.scale(-1.0)
             ksp.solve(R, du)
             reason = ksp.getConvergedReason()
-            self.stats["factorizations"] += 1
+            self.counters.factorizations += 1
             ksp.destroy()
             J.destroy()
             if reason <= 0 or not np.isfinite(du.norm()):
@@ -156,4 +157,4 @@ class PenaltySimulation(ContactSimulation):
         self._act = self._lam > 0
         ok = self._mass > 0
         pm = np.where(ok, self._lam / np.where(ok, self._mass, 1.0), 0.0)
-        self._record(max(pen, float(np.max(pm, initial=0.0)) / self.contact.penalty))
+        self._record(max(pen, float(np.max(pm, initial=0.0)) / self.contact.penalty_stiffness))

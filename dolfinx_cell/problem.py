@@ -20,8 +20,6 @@ loads and parameters, solve, update the history, record.
 
 from __future__ import annotations
 
-import os
-import sys
 import time as _time
 from collections.abc import Callable
 from typing import Any
@@ -32,12 +30,12 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-import meshes
+from . import meshes
 
-from . import PROGRESS_ENV, compat
-from .fields import FieldContext, TimeFunction
+from . import compat
+from .fields import FieldContext, TimeFunction, as_field
 from .history import MaxwellHistory
-from .kinematics import AxisymmetricSmallStrain, elastic_stress
+from .kinematics import Kinematics, elastic_stress, make_kinematics
 from .scene import Scene
 from .solvers import Counters, LinearSolver
 from .spaces import QuadratureRule
@@ -50,10 +48,14 @@ _EPS = float(np.finfo(float).eps)
 class Simulation:
     """Builds the discrete problem of a :class:`~dolfinx_cell.scene.Scene` and marches it.
 
+    This class solves quasistatic scenes without contact in the displacement formulation;
+    :func:`~dolfinx_cell.factory.make_simulation` picks it or one of its subclasses
+    (inertia, mixed u–p, contact) from what the scene contains.
+
     Args:
         scene: the experiment description (validated here, before any mesh is built).
         comm: MPI communicator.
-        body: a prebuilt :class:`meshes.TaggedMesh` to reuse (else built from the scene).
+        body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh` to reuse (else built from the scene).
     """
 
     #: Subclasses that enforce contact (:mod:`dolfinx_cell.contact`) set this to True.
@@ -61,27 +63,21 @@ class Simulation:
     #: Subclasses that integrate inertia (:mod:`dolfinx_cell.dynamics`) set this to True.
     supports_inertia = False
 
-    def __new__(cls, scene: Scene, *args: Any, **kwargs: Any) -> Simulation:
-        # Simulation(scene) with a density > 0 builds the Newmark solver instead.
-        if cls is Simulation and getattr(scene, "density", 0.0) > 0:
-            from .dynamics import NewmarkSimulation
-
-            cls = NewmarkSimulation
-        return super().__new__(cls)
-
     formulation = "displacement"  # the Discretization.formulation this class solves
 
     def __init__(self, scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
         scene.validate()
         if scene.discretization.formulation != self.formulation:
             raise ValueError(
-                f"formulation={scene.discretization.formulation!r} is solved by "
-                "dolfinx_cell.mixed.MixedSimulation, not by Simulation"
+                f"formulation={scene.discretization.formulation!r} is not solved by "
+                f"{type(self).__name__}; build the simulation with make_simulation(scene)"
             )
         if scene.obstacles and not self.accepts_obstacles:
-            raise ValueError(f"scene {scene.name!r}: contact is not available in this solver")
+            raise ValueError(f"scene {scene.name!r}: contact is not solved by "
+                             f"{type(self).__name__}; use make_simulation(scene)")
         if scene.density > 0 and not self.supports_inertia:
-            raise ValueError(f"scene {scene.name!r}: inertia needs the Newmark solver")
+            raise ValueError(f"scene {scene.name!r}: inertia is not solved by "
+                             f"{type(self).__name__}; use make_simulation(scene)")
         self.scene = scene
         self.comm = comm
         self.counters = Counters()
@@ -97,7 +93,7 @@ class Simulation:
     def _build(self) -> None:
         sc, msh = self.scene, self.mesh
         disc = sc.discretization
-        self.kin = AxisymmetricSmallStrain(msh)
+        self.kin: Kinematics = make_kinematics(disc.kinematics, msh)
         self.rule = QuadratureRule(msh, disc.qdeg)
         self.dx = self.rule.measure()
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=self.body.facet_tags,
@@ -222,34 +218,61 @@ class Simulation:
     def run(self, callback: Callable[[Any], None] | None = None) -> list[float]:
         """March the scene's time grid; call ``callback(self)`` after the start and each step.
 
+        Progress, output and observers belong to :func:`dolfinx_cell.runner.run`.
+
         Returns:
             The times visited, the initial one included.
         """
+        def observe() -> None:
+            if callback is not None:
+                self.ctx.update(self.t)  # parameter fields at the state's own time
+                callback(self)
+
         if self.scene.time is None:
             self.solve_static()
-            if callback is not None:
-                callback(self)
+            observe()
             return [0.0]
         instants = self.scene.time.instants(self.histories())
         visited = [instants[0][0]]
         self.t = instants[0][0]
-        if callback is not None:
-            callback(self)
-        progress = (self.scene.outputs.progress or os.environ.get(PROGRESS_ENV) == "1") \
-            and self.comm.rank == 0
-        t_start = _time.perf_counter()
-        for i, (t, jump) in enumerate(instants[1:], start=1):
+        observe()
+        for t, jump in instants[1:]:
             self.step(t, jump)
             visited.append(t)
-            if callback is not None:
-                callback(self)
-            if progress and (i % max(1, len(instants) // 20) == 0 or i == len(instants) - 1):
-                el = _time.perf_counter() - t_start
-                print(f"[{self.scene.name}] step {i}/{len(instants) - 1} t={t:.4g} "
-                      f"({el:.1f} s)", file=sys.stderr, flush=True)
+            observe()
         return visited
 
     # ------------------------------------------------------------------ queries
+    @property
+    def after_jump(self) -> bool:
+        """Whether the state is the one just after a load jump (a zero-length step)."""
+        return self._after_jump
+
+    def load_factors(self) -> list[float]:
+        """The current value of each load's time history, in the order of ``scene.loads``."""
+        return [float(c.value) for c, _ in self._load_constants]
+
+    @property
+    def material(self) -> Any:
+        """The scene's material law."""
+        return self.scene.material
+
+    def parameter(self, name: str) -> Any:
+        """A material parameter as UFL (a Constant or a quadrature field of the current
+        time): ``E_inf``, ``eta_inf``, ``E_<j>``, ``tau_<j>`` or a name of the model's
+        own parameters (``material.extra``, e.g. ``k``, ``eta1``, ``eta2`` of a 3pF)."""
+        mat = self.scene.material
+        params = {**mat.extra, **mat.parameters()}
+        if name not in params:
+            raise ValueError(f"unknown material parameter {name!r}; "
+                             f"the material has {sorted(params)}")
+        return as_field(params[name]).build(self.ctx)
+
+    def internal(self, name: str) -> Any:
+        """An internal variable by name (``h_<j>``: the stress of Maxwell branch j) as a
+        quadrature field."""
+        return self.history.internal(name)
+
     def num_dofs(self) -> int:
         """Global number of displacement dofs."""
         im = self.V.dofmap.index_map
@@ -265,6 +288,11 @@ class Simulation:
         """UFL expression of the total stress tensor at the current state (elastic part
         plus internal variables; the dashpot's instantaneous stress is not included)."""
         return self.history.total_stress(self.u)
+
+    def spring_stress(self) -> Any:
+        """UFL tensor of the stress carried by the springs (see
+        :mod:`dolfinx_cell.observables`)."""
+        return self.history.spring_stress(self.u)
 
     def boundary_integral(self, expr: Any, boundary: str) -> float:
         """∫ expr 2πr ds over a named boundary, summed over ranks."""

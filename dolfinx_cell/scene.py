@@ -17,15 +17,17 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from meshes import MeshSpec
+from .meshes import MeshSpec
 
 from .fields import TimeFunction
-from .loads import NormalTraction, Symmetry, Traction
+from .kinematics import KINEMATICS
+from .loads import NormalTraction, Symmetry
 from .materials import GeneralizedMaxwell
 
-__all__ = ["Discretization", "Geometry", "Outputs", "Scene", "TimeGrid"]
+__all__ = ["ContactSettings", "Discretization", "Geometry", "Outputs", "Scene", "TimeGrid"]
 
 UNITS = ("nondimensional", "physical")
+CONTACT_METHODS = ("lagrange", "penalty")
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,7 @@ class Discretization:
     degree: int = 2  # Lagrange degree of the displacement
     quadrature_degree: int | None = None  # degree of dx and of the quadrature fields (None: 2p)
     formulation: str = "displacement"  # displacement | mixed (u–p, for ν → 0.5)
+    kinematics: str = "small-strain"  # strain measure, a key of kinematics.KINEMATICS
 
     load_quadrature_degree: int | None = None  # degree of ds for loads (None: 2p + 8)
 
@@ -73,6 +76,9 @@ class Discretization:
             raise ValueError("formulation='mixed' needs degree >= 2 (Taylor–Hood)")
         if self.qdeg < 1:
             raise ValueError(f"quadrature_degree must be >= 1, got {self.qdeg}")
+        if self.kinematics not in KINEMATICS:
+            raise ValueError(f"kinematics must be one of {tuple(KINEMATICS)}, got "
+                             f"kinematics={self.kinematics!r}")
 
 
 @dataclass(frozen=True)
@@ -144,13 +150,43 @@ class TimeGrid:
 
 
 @dataclass(frozen=True)
+class ContactSettings:
+    """How contact is enforced and solved."""
+
+    method: str = "lagrange"  # lagrange | penalty
+    boundaries: tuple[str, ...] = ()  # names of the potential contact boundary Γc
+    penalty_stiffness: float = 0.0  # penalty κ (stress per length); > 0 for "penalty"
+    length_scale: float = 1.0  # body size L: tolerances and penetration are relative to it
+    gap_tol: float = 1e-10  # a node enters contact when g < −gap_tol·L
+    rtol: float = 1e-10  # Newton: ‖R‖ ≤ rtol·‖f‖ (penalty)
+    max_iterations: int = 50  # Newton / active-set iterations per step
+    dt_min: float = 1e-3  # smallest step after halving (time units of the scene)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field."""
+        if self.method not in CONTACT_METHODS:
+            raise ValueError(f"contact method must be one of {CONTACT_METHODS}, got {self.method!r}")
+        if not self.boundaries:
+            raise ValueError("contact boundaries must name at least one boundary, got ()")
+        k = self.penalty_stiffness
+        if self.method == "penalty" and not (math.isfinite(k) and k > 0):
+            raise ValueError(f"penalty_stiffness must be > 0 for the penalty method, got "
+                             f"penalty_stiffness={k}")
+        for name in ("length_scale", "gap_tol", "rtol", "dt_min"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {name}={v}")
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+
+
+@dataclass(frozen=True)
 class Outputs:
     """What to record."""
 
-    folder: str | None = None  # where files go (None: write nothing)
-    xdmf_times: tuple[float, ...] | None = None  # times to write fields (None: every step)
-    xdmf: bool = True  # write XDMF fields (displacement, von Mises, material)
-    progress: bool = False  # print progress on rank 0
+    xdmf_times: tuple[float, ...] | None = None  # times to write fields (None: every time)
+    xdmf: bool = True  # write XDMF fields (displacement and the scene's named fields)
+    progress: bool = False  # print progress on rank 0 (also: DOLFINX_CELL_PROGRESS=1)
 
 
 @dataclass(frozen=True)
@@ -160,9 +196,10 @@ class Scene:
     name: str  # scene name, used in output
     geometry: Geometry  # body and mesh
     material: GeneralizedMaxwell  # constitutive law (parameters may be fields)
-    loads: tuple[NormalTraction | Traction, ...] = ()  # surface loads
+    loads: tuple[NormalTraction, ...] = ()  # surface loads
     constraints: tuple[Symmetry, ...] = ()  # zero-displacement symmetry conditions
     obstacles: tuple[Any, ...] = ()  # rigid walls (contact); empty = no contact
+    contact: ContactSettings | None = None  # how contact is enforced (needed with obstacles)
     time: TimeGrid | None = None  # None = a single static solve at t = 0
     density: float = 0.0  # mass density; 0 = quasistatic, no mass matrix
     discretization: Discretization = Discretization()  # element choices
@@ -187,3 +224,8 @@ class Scene:
             raise ValueError(f"scene {self.name!r}: a viscoelastic material needs a time grid")
         if self.density > 0 and self.time is None:
             raise ValueError("a scene with density (inertia) needs a time grid")
+        if bool(self.obstacles) != (self.contact is not None):
+            raise ValueError(f"scene {self.name!r}: obstacles and contact settings go together, "
+                             f"got {len(self.obstacles)} obstacles and contact={self.contact}")
+        if self.contact is not None:
+            self.contact.validate()

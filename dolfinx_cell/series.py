@@ -31,7 +31,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .fields import Field
-from .materials import Branch, GeneralizedMaxwell
+from .maxwell import Branch, GeneralizedMaxwell
 
 __all__ = ["ConditioningWarning", "ElementQ", "in_series", "operational_modulus"]
 
@@ -52,7 +52,7 @@ class ElementQ:
     """Q(s), Q'(s) and the real zeros of one constant-parameter element."""
 
     def __init__(self, law: GeneralizedMaxwell):
-        self.mu_inf = _number("mu_inf", law.mu_inf)
+        self.E_inf = _number("E_inf", law.E_inf)
         self.eta_inf = _number("eta_inf", law.eta_inf)
         merged: dict[float, float] = {}
         for j, b in enumerate(law.branches):
@@ -63,7 +63,7 @@ class ElementQ:
 
     def q(self, s: float) -> float:
         st = s * self.tau
-        return self.mu_inf + self.eta_inf * s + float(np.sum(self.mu * st / (1.0 + st)))
+        return self.E_inf + self.eta_inf * s + float(np.sum(self.mu * st / (1.0 + st)))
 
     def dq(self, s: float) -> float:
         return self.eta_inf + float(np.sum(self.mu * self.tau / (1.0 + s * self.tau) ** 2))
@@ -78,11 +78,11 @@ class ElementQ:
         if poles:
             intervals.append((poles[-1], 0.0))
         for a, b in intervals:
-            if b == 0.0 and self.mu_inf == 0.0:
+            if b == 0.0 and self.E_inf == 0.0:
                 out.append(0.0)
                 continue
             if not poles and a == -math.inf:  # Kelvin–Voigt: one zero, in closed form
-                out.append(-self.mu_inf / self.eta_inf)
+                out.append(-self.E_inf / self.eta_inf)
                 continue
             out.append(_root(self.q, a, b, increasing=True))
         return out
@@ -125,7 +125,7 @@ def operational_modulus(law: GeneralizedMaxwell, s: np.ndarray) -> np.ndarray:
     """Q(s) of a constant-parameter law at the (real or complex) values ``s``."""
     e = ElementQ(law)
     s = np.asarray(s)
-    out = e.mu_inf + e.eta_inf * s
+    out = e.E_inf + e.eta_inf * s
     for m, t in zip(e.mu, e.tau):
         out = out + m * s * t / (1.0 + s * t)
     return out
@@ -167,13 +167,13 @@ def in_series(*laws: GeneralizedMaxwell, check_tol: float = 1e-8) -> Generalized
     if not all_dashpots and poles:
         intervals.insert(0, (-math.inf, poles[0]))
     rates = [_root(C, a, b, increasing=False) for a, b in intervals]
-    mu_inf = 1.0 / C(0.0) if all(e.mu_inf > 0 for e in elems) else 0.0
+    E_inf = 1.0 / C(0.0) if all(e.E_inf > 0 for e in elems) else 0.0
     eta_inf = 1.0 / sum(1.0 / e.eta_inf for e in elems) if all_dashpots else 0.0
     branches = []
     for p in rates:
         mu = 1.0 / (p * dC(p))
         branches.append(Branch(mu, -1.0 / p))
-    out = GeneralizedMaxwell(nu=nu, mu_inf=mu_inf, branches=tuple(branches), eta_inf=eta_inf,
+    out = GeneralizedMaxwell(nu=nu, E_inf=E_inf, branches=tuple(branches), eta_inf=eta_inf,
                              name="series")
     _check(out, C, rates, check_tol)
     return out

@@ -33,6 +33,9 @@ class Counters:
     history_updates: int = 0  # internal-variable updates
     mass_assemblies: int = 0  # mass-matrix assemblies (inertia only)
     skipped_steps: int = 0  # zero-length steps where a dashpot locks the body
+    newton_iterations: int = 0  # Newton iterations of nonlinear steps (penalty contact)
+    active_set_iterations: int = 0  # active-set iterations (contact by multipliers)
+    step_cuts: int = 0  # steps halved after a failed contact solve
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -66,9 +69,31 @@ class LinearSolver:
         pc.setFactorSolverType(lu_solver_type())
         self.ksp.setFromOptions()
         self._matrix_current = False
-        self.mass: Any = None  # optional matrix added as mass_shift·mass to A (inertia)
-        self.mass_shift = 0.0  # its factor (4/Δt² for Newmark)
-        self.rhs_hook: Any = None  # optional callable(b) adding to the RHS before set_bc
+        self._needs_factor = False  # the matrix was assembled since the last factorization
+        self._mass: Any = None  # optional matrix added as mass_shift·mass to A (inertia)
+        self._mass_shift = 0.0  # its factor (4/Δt² for Newmark)
+        self._rhs_hook: Any = None  # optional callable(b) adding to the RHS before set_bc
+
+    @property
+    def matrix_current(self) -> bool:
+        """Whether the assembled matrix matches the bilinear form's coefficients."""
+        return self._matrix_current
+
+    @property
+    def has_mass(self) -> bool:
+        """Whether a mass matrix is part of the step matrix (inertia)."""
+        return self._mass is not None
+
+    def add_mass(self, mass: Any, rhs_hook: Any) -> None:
+        """Add ``shift · mass`` to every assembled matrix and call ``rhs_hook(b)`` on every
+        right-hand side before the boundary values are set (inertia)."""
+        self._mass, self._rhs_hook = mass, rhs_hook
+
+    def set_mass_shift(self, shift: float) -> None:
+        """The factor of the mass matrix in the step matrix (re-assembles if it changed)."""
+        if shift != self._mass_shift:
+            self._mass_shift = shift
+            self._matrix_current = False
 
     def mark_matrix_changed(self) -> None:
         """The bilinear form's coefficients changed: re-assemble and re-factorize next solve."""
@@ -79,8 +104,8 @@ class LinearSolver:
         self.A.zeroEntries()
         fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
         self.A.assemble()
-        if self.mass is not None:
-            self.A.axpy(self.mass_shift, self.mass,
+        if self._mass is not None:
+            self.A.axpy(self._mass_shift, self._mass,
                         structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
         self.counters.matrix_assemblies += 1
         self.ksp.setOperators(self.A)
@@ -94,15 +119,15 @@ class LinearSolver:
         fem_petsc.assemble_vector(self.b, self.L)
         fem_petsc.apply_lifting(self.b, [self.a], bcs=[self.bcs])
         self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        if self.rhs_hook is not None:
-            self.rhs_hook(self.b)
+        if self._rhs_hook is not None:
+            self._rhs_hook(self.b)
         fem_petsc.set_bc(self.b, self.bcs)
         self.counters.rhs_assemblies += 1
         return self.b
 
     def back_substitute(self) -> None:
         """Solve with the current factorization and right-hand side into ``u``."""
-        if getattr(self, "_needs_factor", False):
+        if self._needs_factor:
             self.counters.factorizations += 1
             self._needs_factor = False
         x = compat.petsc_vec(self.u)

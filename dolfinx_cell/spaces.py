@@ -95,7 +95,6 @@ class QuadratureField:
         else:  # unblocked layout: one dof per component
             self._index = dofs.reshape(-1, self._vs)
         self._bs = bs
-        self._compiled: dict[int, Any] = {}
 
     @property
     def num_points(self) -> int:
@@ -134,11 +133,3 @@ class QuadratureField:
             view[self._index] = values
         else:
             arr[self._index] = values
-
-    def assign(self, expr: Any) -> None:
-        """Sample a UFL expression at the quadrature points into this field."""
-        key = id(expr)
-        if key not in self._compiled:
-            self._compiled[key] = (compat.compile_expression(expr, self.rule.points), expr)
-        compiled = self._compiled[key][0]
-        self.set_values(compat.eval_expression(compiled, self.rule.mesh))

@@ -5,7 +5,6 @@ The uniaxial stress state is exact in P1, so every error measured here is tempor
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -15,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dolfinx_cell.scenes.block import BlockParams, add_arguments, main, run_block
+from dolfinx_cell.cli import parse_params
+from dolfinx_cell.scenes.block import BlockParams, run, run_block
 
 ROOT = Path(__file__).resolve().parents[1]
 TAU_C = 2.0 * (0.1 + 0.2) / (0.1 * 0.2)  # SLS creep time of Table 3.1: 30
@@ -68,30 +68,28 @@ def test_residual_strain_of_the_fluid():
     assert abs(r["strain_zz"][-1] - residual) < 1e-3 * residual
 
 
-def parse(*argv: str) -> argparse.Namespace:
-    p = argparse.ArgumentParser()
-    add_arguments(p)
-    return p.parse_args(list(argv))
+def parse(*argv: str) -> BlockParams:
+    return parse_params("block", argv)
 
 
 def test_main_json():
-    res = main(parse("--model", "kv", "--dt", "1", "--t-end", "10", "--t-off", "5"))
+    res = run(parse("--model", "kv", "--dt", "1", "--t-end", "10", "--t-off", "5"))
     text = json.dumps(res)
     assert "max_rel_error" in text and len(res["t"]) == len(res["exact"]) == len(res["strain_zz"])
     assert res["max_rel_error"] < 1e-2
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--mu0", "0"], "mu0=0"), (["--mu1", "-1"], "mu1=-1"), (["--eta1", "0"], "eta1=0"),
+    (["--E0", "0"], "E0=0"), (["--E1", "-1"], "E1=-1"), (["--eta1", "0"], "eta1=0"),
     (["--model", "kv", "--E", "-2"], "E=-2"), (["--model", "kv", "--eta", "0"], "eta=0"),
     (["--model", "3pf", "--k", "0"], "k=0"), (["--nu", "0.5"], "nu=0.5"),
     (["--nu", "-1"], "nu=-1"), (["--dt", "0"], "dt=0"), (["--dt", "-1"], "dt=-1"),
-    (["--t-end", "0.1"], "t_end=0.1"), (["--model", "prony", "--prony", "1", "-2"], "tau"),
+    (["--t-end", "0.1"], "t_end=0.1"), (["--model", "prony", "--prony-terms", "1,-2"], "tau"),
     (["--t-off", "100"], "t_off=100"), (["--l-step", "-1"], "l_step=-1"),
 ])
 def test_validation_one_line(argv, needle):
     with pytest.raises(ValueError, match=needle.replace("+", r"\+")):
-        main(parse(*argv))
+        parse(*argv)  # refused before anything is built
 
 
 def test_cli_and_mpi():

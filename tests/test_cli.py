@@ -25,8 +25,8 @@ BAD = [
     (["--nu", "0.7"], "nu=0.7"),
     (["--nu", "-1"], "nu=-1"),
     (["--nu", "-1.5"], "nu=-1.5"),
-    (["--E", "0"], "E=0"),
-    (["--E", "-3"], "E=-3"),
+    (["--G", "0"], "G=0"),
+    (["--G", "-3"], "G=-3"),
     (["--n", "3"], "n=3"),
     (["--n", "-2"], "n=-2"),
     (["--h", "0"], "h=0"),
@@ -99,12 +99,14 @@ def test_good_run_json(tmp_path: Path):
 
 def test_good_run_with_out(tmp_path: Path):
     out = tmp_path / "res"
-    r = cli("sphere", "--n", "2", "--h", "0.5", "--degree", "2", "--E", "3", "--out", str(out),
+    r = cli("sphere", "--n", "2", "--h", "0.5", "--degree", "2", "--G", "3", "--out", str(out),
             cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["sphere.h5", "sphere.xdmf", "summary.json"]
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["E"] == pytest.approx(3.0, rel=1e-15) and summary["degree"] == 2  # G round trip
+    assert sorted(p.name for p in out.iterdir()) == [
+        "sphere.csv", "sphere.h5", "sphere.json", "sphere.xdmf"]
+    summary = json.loads((out / "sphere.json").read_text())
+    assert summary["G"] == 3.0 and summary["degree"] == 2
+    assert summary["E"] == pytest.approx(2 * 3.0 * (1 + summary["nu"]), rel=1e-15)
 
 
 def test_progress_goes_to_stderr(tmp_path: Path):

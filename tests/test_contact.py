@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-import meshes
-from dolfinx_cell.contact import ContactSettings, ContactSimulation
+from dolfinx_cell import meshes
+from dolfinx_cell.factory import make_simulation
 from dolfinx_cell.loads import NormalTraction, Symmetry
 from dolfinx_cell.materials import elastic
 from dolfinx_cell.obstacles import Cone, Plane
-from dolfinx_cell.scene import Discretization, Geometry, Scene
+from dolfinx_cell.scene import ContactSettings, Discretization, Geometry, Scene
 
 BETA = math.radians(25.0)
 E, NU, P = 1.0, 0.3, 0.01
@@ -37,9 +37,9 @@ def inclined(method: str, penalty: float = 0.0, comm=MPI.COMM_WORLD):
                elastic(E, NU), loads=(NormalTraction(("top", "right"), -P),),
                constraints=(Symmetry("axis", 0),),
                obstacles=(Plane((0.0, 0.0), (-math.sin(BETA), math.cos(BETA))),),
+               contact=ContactSettings(method=method, boundaries=("bottom",), penalty_stiffness=penalty),
                discretization=Discretization(degree=2))
-    sim = ContactSimulation(sc, ContactSettings(method=method, boundaries=("bottom",),
-                                                penalty=penalty), comm=comm, body=body)
+    sim = make_simulation(sc, comm, body)
     sim.run()
     return sim
 
@@ -71,10 +71,8 @@ def test_inclined_wall_closed_form(method, penalty):
     # frictionless: each nodal reaction is along the wall normal (by construction of λ n);
     # check the tangential residual of the balance vanishes on the contact nodes
     t = np.array([n[1], -n[0]])
-    f = sim._f.getArray().reshape(-1, 2)[sim._cn]
-    ok = ~sim._fixed_r
-    tang = np.abs(f[ok] @ t).max() if ok.any() else 0.0
-    tang = sim.comm.allreduce(tang, op=MPI.MAX)
+    ok = ~nd["on_axis"]  # nd holds every contact node, gathered on every rank
+    tang = np.abs(nd["reaction"][ok] @ t).max() if ok.any() else 0.0
     assert tang <= 1e-9 * P
 
 
@@ -84,9 +82,9 @@ def hertz(h_surface: float, method="lagrange", penalty=0.0, delta=2.5e-3, order=
     sc = Scene("hertz", Geometry("quarter_disk", {"radius": R}, spec), elastic(E, NU),
                constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
                obstacles=(Plane((0.0, R - delta), (0.0, -1.0)),),
+               contact=ContactSettings(method=method, boundaries=("surface",), penalty_stiffness=penalty),
                discretization=Discretization(degree=1))
-    sim = ContactSimulation(sc, ContactSettings(method=method, boundaries=("surface",),
-                                                penalty=penalty))
+    sim = make_simulation(sc)
     sim.run()
     return sim
 

@@ -55,7 +55,7 @@ def test_dashpot_counts():
 
 def test_remodeling_refactorizes_only_during_ramp():
     t0, t1, dt = 5.0, 10.0, 0.5
-    law = GeneralizedMaxwell(nu=0.49, mu_inf=Scaled(Constant(0.1), ramp(t0, t1, 1.0, 3.0)),
+    law = GeneralizedMaxwell(nu=0.49, E_inf=Scaled(Constant(0.1), ramp(t0, t1, 1.0, 3.0)),
                              branches=(Branch(0.2, 10.0),))
     sim = Simulation(block_scene(BlockParams(dt=dt, t_end=20.0), material=law), MPI.COMM_WORLD)
     log: list[tuple[float, int]] = []
@@ -74,7 +74,7 @@ def test_remodeling_refactorizes_only_during_ramp():
 def test_no_mass_without_density_no_storage_without_branches():
     r = run_block(BlockParams(dt=1.0, t_end=5.0))
     sim = r["simulation"]
-    assert sim.counters.mass_assemblies == 0 and sim.solver.mass is None
+    assert sim.counters.mass_assemblies == 0 and not sim.solver.has_mass
     assert not hasattr(sim, "mass")
     assert len(sim.history.h) == 1  # the SLS has one branch
     kv = Simulation(block_scene(BlockParams(model="kv", dt=1.0, t_end=5.0)), MPI.COMM_WORLD)

@@ -10,7 +10,7 @@ from mpi4py import MPI
 from dolfinx_cell.dynamics import NewmarkSimulation
 from dolfinx_cell.kinematics import elastic_stress
 from dolfinx_cell.materials import elastic
-from dolfinx_cell.problem import Simulation
+from dolfinx_cell.factory import make_simulation
 from dolfinx_cell.scenes.block import BlockParams, block_scene, run_block
 
 
@@ -45,7 +45,7 @@ def test_newmark_conserves_energy_elastic():
     """Average acceleration conserves ½vᵀMv + ½uᵀKu − fᵀu exactly under a constant load."""
     p = BlockParams(dt=0.05, t_end=1.0, h=0.5)
     scene = block_scene(p, material=elastic(1.0, 0.3), density=1.0)
-    sim = Simulation(scene, MPI.COMM_WORLD)
+    sim = make_simulation(scene, MPI.COMM_WORLD)
     w = sim.kin.weight()
     eps = sim.kin.strain(sim.u)
     strain = fem.form(0.5 * ufl.inner(elastic_stress(eps, 1.0, 0.3), eps) * w * sim.dx)

@@ -26,7 +26,7 @@ from dolfinx_cell.materials import Branch, GeneralizedMaxwell, prony, sls, thesi
 from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scene import Discretization, Geometry, Scene, TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, run_block
-from meshes import MeshSpec
+from dolfinx_cell.meshes import MeshSpec
 
 MU0, MU1, ETA1, S0 = 0.1, 0.2, 2.0, 0.01
 TAU_C = ETA1 * (MU0 + MU1) / (MU0 * MU1)
@@ -106,7 +106,7 @@ def _sphere_pole(h: float, alpha: float = 10.0) -> float:
         name="alpha10",
         geometry=Geometry("quarter_disk", {"radius": 1.0},
                           MeshSpec(h=h, order=2, interfaces=(0.8,))),
-        material=GeneralizedMaxwell(nu=0.45, mu_inf=prof, branches=(Branch(prof * 2.0, 1.0),)),
+        material=GeneralizedMaxwell(nu=0.45, E_inf=prof, branches=(Branch(prof * 2.0, 1.0),)),
         loads=(NormalTraction(("surface",), cos_power_profile(0.05, 2)),),
         constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
         time=TimeGrid(1.0, 0.5),
@@ -161,7 +161,7 @@ def test_tenfold_ramp_within_one_step():
     errs = []
     for dt in (1.0, 0.05, 0.025):
         r = run_block(BlockParams(dt=dt, t_end=8.0), material=GeneralizedMaxwell(
-            nu=0.49, mu_inf=mu0, branches=(Branch(MU1, ETA1 / MU1),)))
+            nu=0.49, E_inf=mu0, branches=(Branch(MU1, ETA1 / MU1),)))
         t = np.array(r["t"])[2:]  # after the jump at 0
         e = np.array(r["strain_zz"])[2:]
         assert t1 in set(t) and t0 in set(t)

@@ -27,7 +27,7 @@ EPS = np.finfo(float).eps
 
 
 def creep(law: GeneralizedMaxwell, t=T, hist=((0.0, 1.0),)):
-    return prony_creep(t, list(hist), float(law.mu_inf),
+    return prony_creep(t, list(hist), float(law.E_inf),
                        [(float(b.modulus), float(b.tau)) for b in law.branches],
                        float(law.eta_inf))
 
@@ -40,7 +40,7 @@ def test_fluid3_exact_conversion_matches_series_and_closed_form():
     assert f.branches[0].modulus == pytest.approx(e1**2 * k / (e1 + e2) ** 2, rel=1e-15)
     assert f.branches[0].tau == pytest.approx((e1 + e2) / k, rel=1e-15)
     r = in_series(GeneralizedMaxwell(nu=NU, eta_inf=e1), kelvin_voigt(k, e2, NU))
-    assert r.mu_inf == 0.0 and len(r.branches) == 1
+    assert r.E_inf == 0.0 and len(r.branches) == 1
     assert r.eta_inf == pytest.approx(f.eta_inf, rel=1e-14)
     assert r.branches[0].modulus == pytest.approx(f.branches[0].modulus, rel=1e-12)
     assert r.branches[0].tau == pytest.approx(f.branches[0].tau, rel=1e-12)
@@ -64,7 +64,7 @@ def test_sls_and_kv_closed_forms():
 def test_burgers_creep_closed_form():
     E1, e1, E2, e2 = 1.0, 2.0, 3.0, 4.0
     b = burgers(E1, e1, E2, e2, NU)
-    assert b.mu_inf == 0.0 and b.eta_inf == 0.0 and len(b.branches) == 2
+    assert b.E_inf == 0.0 and b.eta_inf == 0.0 and len(b.branches) == 2
     ref = 1.0 / E1 + T / e1 + (1.0 - np.exp(-E2 * T / e2)) / E2
     assert np.max(np.abs(creep(b) - ref)) <= 50 * EPS * np.max(ref)
 
@@ -81,7 +81,7 @@ def test_series_operational_modulus_identity():
 
 def test_series_of_elastic_springs():
     r = in_series(elastic(2.0, NU), elastic(3.0, NU))
-    assert r.mu_inf == pytest.approx(1.2, rel=1e-15) and not r.branches
+    assert r.E_inf == pytest.approx(1.2, rel=1e-15) and not r.branches
 
 
 def test_series_rejects_bad_input():
@@ -114,7 +114,7 @@ def test_thesis_emulation_warns_beyond_double_precision():
 
 
 def test_validation_messages():
-    with pytest.raises(ValueError, match="mu0"):
+    with pytest.raises(ValueError, match="E0"):
         sls(-1.0, 1.0, 1.0, NU)
     with pytest.raises(ValueError, match="nu"):
         sls(1.0, 1.0, 1.0, 0.5)
@@ -125,7 +125,7 @@ def test_validation_messages():
 @pytest.mark.parametrize(
     "field, fragment",
     [
-        (RadialProfile(-1.0, 2.0, 0.8), "mu0 must be > 0 everywhere, .* minimum is -1.0"),
+        (RadialProfile(-1.0, 2.0, 0.8), "E0 must be > 0 everywhere, .* minimum is -1.0"),
         (Regionwise({"cortex": 1.0, "cyto": 0.0}), "minimum is 0.0"),
     ],
 )

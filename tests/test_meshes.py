@@ -15,7 +15,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-import meshes
+from dolfinx_cell import meshes
 
 COMM = MPI.COMM_WORLD
 

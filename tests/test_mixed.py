@@ -5,12 +5,14 @@ from __future__ import annotations
 import pytest
 from mpi4py import MPI
 
-import meshes
+from dolfinx_cell import meshes
 from dolfinx_cell.materials import sls
+from dolfinx_cell.factory import make_simulation
 from dolfinx_cell.mixed import MixedSimulation
+from dolfinx_cell.observables import AxisStrains
 from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scene import Discretization, TimeGrid
-from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene, sphere_strains
+from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
 
 
 @pytest.fixture(scope="module")
@@ -20,10 +22,9 @@ def body():
 
 
 def _error(p: SphereParams, body) -> float:
-    cls = MixedSimulation if p.formulation == "mixed" else Simulation
-    sim = cls(sphere_scene(p), body=body)
+    sim = make_simulation(sphere_scene(p), body=body)
     sim.solve_static()
-    ax, eq = sphere_strains(sim)
+    ax, eq = AxisStrains(sim, p.radius)()
     aax, aeq = analytic_strains(p)
     return max(abs(ax / aax - 1.0), abs(eq / aeq - 1.0))
 
@@ -55,5 +56,5 @@ def test_mixed_rejects_viscoelastic_and_p1(body):
     p1 = sc.__class__(**{**sc.__dict__, "discretization": Discretization(1, formulation="mixed")})
     with pytest.raises(ValueError, match="degree >= 2"):
         MixedSimulation(p1, body=body)
-    with pytest.raises(ValueError, match="MixedSimulation"):
+    with pytest.raises(ValueError, match="not solved by Simulation"):
         Simulation(sc, body=body)

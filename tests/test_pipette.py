@@ -13,7 +13,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dolfinx_cell.contact import ContactError, ContactSimulation
+from dolfinx_cell.contact import ContactError
+from dolfinx_cell.factory import make_simulation
 from dolfinx_cell.scenes.pipette import (
     DYN_PER_CM2,
     Deformation,
@@ -26,7 +27,7 @@ from dolfinx_cell.scenes.pipette import (
 )
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-QUICK = PipetteParams(t_hold=3.0, dt=1.0, h=1.2, h_surface=0.6)
+QUICK = PipetteParams(t_hold=3.0, dt=1.0, h=0.3, h_surface=0.15)
 
 
 @pytest.mark.parametrize("field,value,match", [
@@ -42,7 +43,7 @@ def test_parameter_validation(field, value, match):
 
 
 def _sim(p):
-    sim = ContactSimulation(pipette_scene(p), contact_settings(p))
+    sim = make_simulation(pipette_scene(p))
     sim.run()
     return sim
 
@@ -101,7 +102,7 @@ def test_deformation_measures_exact():
     """u = (a r, b z): ε = diag(a, b, a) (hoop u_r/r = a), so max |ε_i| = max(|a|, |b|)
     and det(I + ∇u) = (1 + a)²(1 + b), exact up to round-off (P2 holds u exactly);
     b < −1 turns the Jacobian negative (an inverted mesh)."""
-    sim = ContactSimulation(pipette_scene(QUICK), contact_settings(QUICK))
+    sim = make_simulation(pipette_scene(QUICK))
     d = Deformation(sim)
     for a, b in ((0.03, -0.07), (-0.2, 0.15), (0.5, -2.0)):
         sim.u.interpolate(lambda x, a=a, b=b: np.vstack([a * x[0], b * x[1]]))
@@ -169,7 +170,7 @@ def test_stop_on_inversion_keeps_files(tmp_path):
 def test_cli_two_levels_and_files(tmp_path):
     env = dict(os.environ, PYTHONPATH=ROOT)
     cmd = [sys.executable, "-m", "dolfinx_cell", "pipette", "--dp", "50", "--t-hold", "2",
-           "--dt", "1", "--h", "1.2", "--h-surface", "0.6", "--json", "--out", str(tmp_path)]
+           "--dt", "1", "--h", "0.3", "--h-surface", "0.15", "--json", "--out", str(tmp_path)]
     res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     out = json.loads(res.stdout.strip().splitlines()[-1])

@@ -13,11 +13,11 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-import meshes
-from dolfinx_cell import compat
+from dolfinx_cell import compat, meshes
 from dolfinx_cell.analytic.sphere import sphere_solution
 from dolfinx_cell.problem import Simulation
-from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene, sphere_strains
+from dolfinx_cell.observables import AxisStrains
+from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def test_strains_match_analytic(default_body, n, nu):
     p = SphereParams(n=n, nu=nu)
     sim = Simulation(sphere_scene(p), body=default_body)
     sim.solve_static()
-    ax, eq = sphere_strains(sim)
+    ax, eq = AxisStrains(sim, 1.0)()
     aax, aeq = analytic_strains(p)
     assert abs(ax - aax) <= 1e-3 * abs(aax)
     assert abs(eq - aeq) <= 1e-3 * abs(aeq)
@@ -79,7 +79,7 @@ def test_p2_convergence_orders():
 
         l2.append(np.sqrt(integral(ufl.inner(e, e)) / integral(ufl.inner(ue, ue))))
         h1.append(np.sqrt(integral(ufl.inner(ufl.grad(e), ufl.grad(e)))))
-        ax, eq = sphere_strains(sim)
+        ax, eq = AxisStrains(sim, 1.0)()
         aax, aeq = analytic_strains(p)
         pt.append(max(abs(ax / aax - 1.0), abs(eq / aeq - 1.0)))
     assert _slope(hs, l2) >= 2.5, l2

@@ -23,12 +23,11 @@ import numpy as np
 import pytest
 
 from dolfinx_cell.analytic import fluid3_creep, sphere_solution
+from dolfinx_cell.cli import parse_params
 from dolfinx_cell.materials import elastic
 from dolfinx_cell.scenes.stretcher import (
     PARAMETER_SETS,
     StretcherParams,
-    add_arguments,
-    params_from_args,
     run_stretcher,
     stretcher_material,
 )
@@ -58,11 +57,8 @@ K, ETA1, ETA2 = PARAMETER_SETS["table42-2.5s"]["cortex"]
     ({"vm_time": 9.0}, "vm_time must lie in"),
 ])
 def test_validation(change, match):
-    p = replace(StretcherParams(), **change)
-    with pytest.raises(ValueError, match=match):
-        p.validate()
-    with pytest.raises(ValueError, match=match):  # also before any mesh is built
-        run_stretcher(p)
+    with pytest.raises(ValueError, match=match):  # refused when built, before any mesh
+        replace(StretcherParams(), **change)
 
 
 def test_cli_validation_is_one_line():
@@ -75,13 +71,8 @@ def test_cli_validation_is_one_line():
 
 
 def test_cli_arguments_roundtrip():
-    import argparse
-
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
-    args = parser.parse_args(["--n", "24", "--cortex", "0.15", "--profile", "log",
-                              "--params", "table42-0.2s", "--nucleus", "0.4"])
-    p = params_from_args(args)
+    p = parse_params("stretcher", ["--n", "24", "--cortex", "0.15", "--profile", "log",
+                                   "--params", "table42-0.2s", "--nucleus", "0.4"])
     assert (p.n, p.cortex, p.profile, p.params, p.nucleus) == (24, 0.15, "log", "table42-0.2s",
                                                                 0.4)
 
@@ -159,7 +150,7 @@ def test_profiled_3pf_keeps_residual_strain_and_outputs(tmp_path):
     """A heterogeneous 3pF leaves a positive residual strain; the files are written."""
     p = StretcherParams(params="table42-0.2s", t_load=0.2, t_end=1.0, dt=0.1, h=0.3,
                         nucleus=0.4)
-    res = run_stretcher(p, folder=tmp_path)
+    res = run_stretcher(p, tmp_path)
     assert res["peak_strain_axis"] > 0 and res["residual_strain_axis"] > 0
     assert res["residual_strain_axis"] < res["peak_strain_axis"]
     assert 0 <= res["vm_max_rho"] <= 1 + 1e-12 and 0 <= res["vm_max_theta"] <= np.pi / 2 + 1e-12
@@ -177,7 +168,7 @@ import json
 from mpi4py import MPI
 from dolfinx_cell.scenes.stretcher import StretcherParams, run_stretcher
 p = StretcherParams(n=24, cortex=0.2, params="table43", t_load=0.5, t_end=1.0, dt=0.1, h=0.3)
-res = run_stretcher(p, MPI.COMM_WORLD)
+res = run_stretcher(p, comm=MPI.COMM_WORLD)
 keys = ("peak_strain_axis", "residual_strain_axis", "vm_max", "vm_max_rho", "vm_max_theta",
         "strain_axis", "strain_perp")
 mine = {k: res[k] for k in keys}

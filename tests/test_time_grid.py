@@ -105,16 +105,13 @@ def test_grading_cuts_kv_jump_error(dt):
 
 
 def test_block_cli_grade_option():
-    import argparse
+    from dolfinx_cell.cli import parse_params
+    from dolfinx_cell.scenes.block import run
 
-    from dolfinx_cell.scenes.block import add_arguments, main
-
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
     with pytest.raises(ValueError, match="grade=-1"):
-        main(parser.parse_args(["--grade", "-1"]))
+        parse_params("block", ["--grade", "-1"])
     argv = ["--model", "kv", "--E", "1", "--eta", "0.05", "--dt", "0.1", "--t-end", "1"]
-    plain = main(parser.parse_args(argv))
-    graded = main(parser.parse_args(argv + ["--grade", "4"]))
+    plain = run(parse_params("block", argv))
+    graded = run(parse_params("block", argv + ["--grade", "4"]))
     assert graded["params"]["grade"] == 4 and len(graded["t"]) == len(plain["t"]) + 3
     assert graded["max_rel_error"] <= plain["max_rel_error"] / 2

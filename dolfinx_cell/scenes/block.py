@@ -24,15 +24,12 @@ for the defaults); the SLS stays second order. Use ``l_step = 0`` for convergenc
 
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 from mpi4py import MPI
-
-from meshes import MeshSpec
 
 from ..analytic.creep import (
     PronyParameters,
@@ -44,12 +41,16 @@ from ..analytic.creep import (
 )
 from ..fields import TimeFunction, as_field, load_step, step
 from ..loads import NormalTraction, Symmetry
+from ..meshes import MeshSpec
 from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
+from ..params import choice
+from .. import runner
+from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
 from ..validation import check_nu
 
-__all__ = ["BlockParams", "MODELS", "add_arguments", "block_material", "block_scene",
-           "exact_strain", "load_history", "main", "params_from_args", "run_block"]
+__all__ = ["BlockParams", "BlockStrains", "MODELS", "Params", "block_material",
+           "block_scene", "exact_strain", "load_history", "run", "run_block", "summarize"]
 
 MODELS = ("sls", "kv", "3pf", "prony", "burgers")
 
@@ -58,53 +59,59 @@ MODELS = ("sls", "kv", "3pf", "prony", "burgers")
 class BlockParams:
     """Parameters of the block benchmark (defaults: thesis Table 3.1 for the SLS).
 
-    The model uses the fields it needs: sls (mu0, mu1, eta1); kv (E, eta);
-    3pf (k, eta1, eta2); burgers (E, eta1 = Maxwell part; k, eta2 = Kelvin–Voigt part);
-    prony (mu0 = µ∞ and ``prony_terms`` = ((µ_j, τ_j), ...)).
+    Nondimensional. Moduli are Young's-type (the thesis's µ0, µ1 are E0, E1 here). The
+    model uses the fields it needs: sls (E0, E1, eta1); kv (E, eta); 3pf (k, eta1,
+    eta2); burgers (E, eta1 = Maxwell part; k, eta2 = Kelvin–Voigt part); prony
+    (E0 = E∞ and ``prony_terms`` = ((E_j, τ_j), ...)). The mesh size is a fraction of the
+    cylinder radius ``width``, as in every scene. Validated when built.
     """
 
-    model: str = "sls"  # sls | kv | 3pf | prony | burgers
-    sigma0: float = 0.01  # traction on the top
-    mu0: float = 0.1  # SLS equilibrium spring; Prony µ∞
-    mu1: float = 0.2  # SLS branch spring
+    model: str = choice("sls", MODELS)  # sls | kv | 3pf | prony | burgers
+    sigma0: float = 0.01  # traction on the top (non-zero)
+    E0: float = 0.1  # SLS equilibrium spring; Prony E∞
+    E1: float = 0.2  # SLS branch spring
     eta1: float = 2.0  # SLS branch dashpot; 3pF/Burgers series dashpot
     E: float = 0.1  # Kelvin–Voigt spring; Burgers series spring
     eta: float = 2.0  # Kelvin–Voigt dashpot
     k: float = 0.1  # 3pF/Burgers Kelvin–Voigt spring
     eta2: float = 2.0  # 3pF/Burgers Kelvin–Voigt dashpot
-    prony_terms: tuple[tuple[float, float], ...] = ((0.2, 10.0), (0.1, 1.0))  # (µ_j, τ_j)
+    prony_terms: tuple[tuple[float, float], ...] = ((0.2, 10.0), (0.1, 1.0))  # (E_j, τ_j) pairs
     nu: float = 0.49  # Poisson ratio
     dt: float = 0.5  # time step
     t_end: float = 60.0  # end time
     t_off: float | None = None  # unloading time (None: creep only)
     l_step: int = 0  # load rises over l_step steps (thesis: 1); 0 = ideal jump
-    width: float = 1.0  # cylinder radius
+    width: float = 1.0  # cylinder radius R
     height: float = 1.0  # half height
-    h: float = 0.5  # mesh size
+    h: float = 0.5  # mesh size / R
     degree: int = 1  # Lagrange degree
     grade: int = 0  # graded sub-steps after each load jump (TimeGrid.grade_after_jumps)
+
+    def __post_init__(self) -> None:
+        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
         if self.model not in MODELS:
             raise ValueError(f"model must be one of {MODELS}, got model={self.model!r}")
-        used = {"sls": ("mu0", "mu1", "eta1"), "kv": ("E", "eta"), "3pf": ("k", "eta1", "eta2"),
+        used = {"sls": ("E0", "E1", "eta1"), "kv": ("E", "eta"), "3pf": ("k", "eta1", "eta2"),
                 "burgers": ("E", "eta1", "k", "eta2"), "prony": ()}[self.model]
         for name in used + ("width", "height", "h"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {name}={v}")
         if self.model == "prony":
-            if not (math.isfinite(self.mu0) and self.mu0 >= 0):
-                raise ValueError(f"mu0 must be >= 0, got mu0={self.mu0}")
+            if not (math.isfinite(self.E0) and self.E0 >= 0):
+                raise ValueError(f"E0 must be >= 0, got E0={self.E0}")
             for j, (m, t) in enumerate(self.prony_terms):
                 if not (math.isfinite(m) and m > 0):
                     raise ValueError(f"prony_terms[{j}] modulus must be > 0, got {m}")
                 if not (math.isfinite(t) and t > 0):
                     raise ValueError(f"prony_terms[{j}] tau must be > 0, got {t}")
         check_nu(self.nu)
-        if not (math.isfinite(self.sigma0)):
-            raise ValueError(f"sigma0 must be finite, got sigma0={self.sigma0}")
+        if not (math.isfinite(self.sigma0) and self.sigma0 != 0):
+            raise ValueError(f"sigma0 must be finite and non-zero (errors are relative to the "
+                             f"creep strain), got sigma0={self.sigma0}")
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"dt must be > 0, got dt={self.dt}")
         if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
@@ -113,8 +120,9 @@ class BlockParams:
             raise ValueError(f"t_off must lie in (0, t_end={self.t_end}), got t_off={self.t_off}")
         if not (isinstance(self.l_step, int) and self.l_step >= 0):
             raise ValueError(f"l_step must be an integer >= 0, got l_step={self.l_step}")
-        if self.h > min(self.width, self.height):
-            raise ValueError(f"h must not exceed min(width, height), got h={self.h}")
+        if self.h * self.width > min(self.width, self.height):
+            raise ValueError(f"h (a fraction of width) must not exceed min(1, height/width), "
+                             f"got h={self.h}")
         if not (isinstance(self.degree, int) and self.degree >= 1):
             raise ValueError(f"degree must be an integer >= 1, got degree={self.degree}")
         if isinstance(self.grade, bool) or not (isinstance(self.grade, int) and self.grade >= 0):
@@ -129,14 +137,14 @@ class BlockParams:
 def block_material(p: BlockParams) -> GeneralizedMaxwell:
     """The generalized-Maxwell law of ``p.model``."""
     if p.model == "sls":
-        return sls(p.mu0, p.mu1, p.eta1, p.nu)
+        return sls(p.E0, p.E1, p.eta1, p.nu)
     if p.model == "kv":
         return kelvin_voigt(p.E, p.eta, p.nu)
     if p.model == "3pf":
         return fluid3(p.k, p.eta1, p.eta2, p.nu)
     if p.model == "burgers":
         return burgers(p.E, p.eta1, p.k, p.eta2, p.nu)
-    return prony(p.mu0, [(float(a), float(b)) for a, b in p.prony_terms], p.nu)
+    return prony(p.E0, [(float(a), float(b)) for a, b in p.prony_terms], p.nu)
 
 
 def load_history(p: BlockParams) -> TimeFunction:
@@ -149,11 +157,10 @@ def load_history(p: BlockParams) -> TimeFunction:
 def block_scene(p: BlockParams = BlockParams(), material: GeneralizedMaxwell | None = None,
                 density: float = 0.0, outputs: Outputs = Outputs()) -> Scene:
     """The block scene (``material`` overrides the one of ``p.model``)."""
-    p.validate()
     return Scene(
         name="block",
         geometry=Geometry("rectangle", {"width": p.width, "height": p.height},
-                          MeshSpec(h=p.h, order=1)),
+                          MeshSpec(h=p.h * p.width, order=1)),
         material=material if material is not None else block_material(p),
         loads=(NormalTraction(("top",), p.sigma0, load_history(p), label="σ0"),),
         constraints=(Symmetry("axis", 0), Symmetry("bottom", 1)),
@@ -190,7 +197,7 @@ def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) 
     m = block_material(p)
     if p.l_step > 0:
         c = creep_compliance(PronyParameters(
-            as_field(m.mu_inf).value(0.0),
+            as_field(m.E_inf).value(0.0),
             tuple((as_field(b.modulus).value(0.0), as_field(b.tau).value(0.0))
                   for b in m.branches),
             as_field(m.eta_inf).value(0.0)))
@@ -203,7 +210,7 @@ def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) 
         return p.sigma0 * out
     s0, toff = p.sigma0, p.t_off
     if p.model == "sls":
-        out = sls_creep(t, s0, p.mu0, p.mu1, p.eta1, toff)
+        out = sls_creep(t, s0, p.E0, p.E1, p.eta1, toff)
     elif p.model == "kv":
         out = kv_creep(t, s0, p.E, p.eta, toff)
     elif p.model == "3pf":
@@ -218,99 +225,69 @@ def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) 
             out = sum(ds * J(t - t0) for (t0, ds) in
                       zip([h[0] for h in hist], np.diff([0.0] + [h[1] for h in hist])))
         else:
-            out = prony_creep(t, hist, p.mu0, [(float(a), float(b)) for a, b in p.prony_terms])
+            out = prony_creep(t, hist, p.E0, [(float(a), float(b)) for a, b in p.prony_terms])
     # at the jump instants the closed forms are right-continuous; zero before t = 0
     return np.where(t < 0, 0.0, out)
 
 
-def run_block(p: BlockParams = BlockParams(), comm: MPI.Comm = MPI.COMM_WORLD,
-              material: GeneralizedMaxwell | None = None, density: float = 0.0,
-              sim_hook: Any = None) -> dict[str, Any]:
-    """Run the block and compare with the closed form.
+class BlockStrains:
+    """Observer: the top corner's strains, the jump flag and the closed form there."""
 
-    Returns:
-        ``t``, ``after_jump``, ``strain_zz``, ``strain_rr``, ``exact`` (lists),
-        ``max_rel_error``, ``lateral_ratio_error`` (max |ε_rr + ν ε_zz| / max |ε_zz|),
-        ``counters`` and ``simulation`` (the Simulation object).
-    """
-    from ..problem import Simulation
+    def __init__(self, p: BlockParams):
+        self.p = p
+        self.top = np.array([[p.width, p.height]])
+        self.jumps = set(load_history(p).jumps)
 
-    scene = block_scene(p, material, density)
-    sim = Simulation(scene, comm)
-    if sim_hook is not None:
-        sim_hook(sim)
-    top = np.array([[p.width, p.height]])
-    rec: dict[str, list] = {"t": [], "after_jump": [], "strain_zz": [], "strain_rr": []}
+    def __call__(self, sim: Any) -> dict[str, Any]:
+        u = sim.point_values(self.top)[0]
+        t, aj = float(sim.t), bool(sim.after_jump)
+        left = np.array([(t in self.jumps) and not aj])
+        return {"after_jump": aj, "strain_zz": float(u[1] / self.p.height),
+                "strain_rr": float(u[0] / self.p.width),
+                "exact": float(exact_strain(self.p, np.array([t]), left)[0])}
 
-    def record(s: Any) -> None:
-        u = s.point_values(top)[0]
-        rec["t"].append(float(s.t))
-        rec["after_jump"].append(bool(s._after_jump))
-        rec["strain_zz"].append(float(u[1] / p.height))
-        rec["strain_rr"].append(float(u[0] / p.width))
 
-    sim.run(record)
-    t = np.array(rec["t"])
-    jumps = set(load_history(p).jumps)
-    left = np.array([(ti in jumps) and not aj for ti, aj in zip(t, rec["after_jump"])])
-    ex = exact_strain(p, t, left)
-    ezz, err_ = np.array(rec["strain_zz"]), np.array(rec["strain_rr"])
+def summarize(p: BlockParams, rec: Record) -> dict[str, Any]:
+    """The benchmark's summary: the series, ``max_rel_error`` (normalised by the peak
+    closed-form strain) and ``lateral_ratio_error`` = max |ε_rr + ν ε_zz| / max |ε_zz|."""
+    ex, ezz, err_ = rec.column("exact"), rec.column("strain_zz"), rec.column("strain_rr")
     scale = float(np.max(np.abs(ex)))
-    out: dict[str, Any] = dict(rec)
-    out["exact"] = ex.tolist()
+    out: dict[str, Any] = rec.columns()
     out["max_rel_error"] = float(np.max(np.abs(ezz - ex)) / scale)
     out["lateral_ratio_error"] = float(np.max(np.abs(err_ + p.nu * ezz)) / scale)
-    out["counters"] = sim.counters.as_dict()
-    out["simulation"] = sim
+    out["params"] = asdict(p)
     return out
 
 
-# ---------------------------------------------------------------------------- CLI
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``python -m dolfinx_cell block``."""
-    d = BlockParams()
-    parser.add_argument("--model", choices=MODELS, default=d.model)
-    for name in ("sigma0", "mu0", "mu1", "eta1", "E", "eta", "k", "eta2", "nu", "dt",
-                 "width", "height", "h"):
-        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, type=float,
-                            default=getattr(d, name), help=f"(default {getattr(d, name)})")
-    parser.add_argument("--t-end", dest="t_end", type=float, default=d.t_end)
-    parser.add_argument("--t-off", dest="t_off", type=float, default=None,
-                        help="unloading time (recovery); default: creep only")
-    parser.add_argument("--l-step", dest="l_step", type=int, default=d.l_step,
-                        help="load rise in steps (thesis: 1; 0 = ideal jump)")
-    parser.add_argument("--degree", type=int, default=d.degree)
-    parser.add_argument("--grade", type=int, default=d.grade,
-                        help="graded sub-steps after each load jump (0: off)")
-    parser.add_argument("--prony", type=float, nargs="+", default=None, metavar="MU TAU",
-                        help="Prony terms as pairs: mu_1 tau_1 mu_2 tau_2 ...")
+def run_block(p: BlockParams = BlockParams(), out: str | None = None,
+              comm: MPI.Comm = MPI.COMM_WORLD, *, material: GeneralizedMaxwell | None = None,
+              density: float = 0.0) -> dict[str, Any]:
+    """Run the block and compare with the closed form.
+
+    Args:
+        p: parameters.
+        out: folder for ``block.json``, ``block.csv`` and ``block.xdmf`` (None: none).
+        comm: MPI communicator.
+        material: a law to use instead of ``p.model``'s (hard cases, emulations).
+        density: mass density (> 0: with inertia, Newmark).
+
+    Returns:
+        The summary of :func:`summarize` (``t``, ``after_jump``, ``strain_zz``,
+        ``strain_rr``, ``exact``, ``max_rel_error``, ``lateral_ratio_error``,
+        ``counters``, ``params``) and ``simulation`` (not written to the JSON).
+    """
+    rec = runner.run(block_scene(p, material, density), [BlockStrains(p)], out, comm,
+                     summarize=lambda r: summarize(p, r))
+    return dict(rec.summary, simulation=rec.simulation)
 
 
-def params_from_args(args: argparse.Namespace) -> BlockParams:
-    """BlockParams from parsed options (validated)."""
-    kw = {f: getattr(args, f) for f in BlockParams.__dataclass_fields__ if hasattr(args, f)}
-    if getattr(args, "prony", None):
-        vals = list(args.prony)
-        if len(vals) % 2:
-            raise ValueError(f"--prony needs pairs MU TAU, got {len(vals)} numbers")
-        kw["prony_terms"] = tuple(zip(vals[0::2], vals[1::2]))
-    p = BlockParams(**kw)
-    p.validate()
-    return p
-
-
-def main(args: argparse.Namespace) -> dict[str, Any]:
-    """Run the benchmark; the JSON result carries the time series and ``max_rel_error``."""
-    from ..io import check_writable, write_csv, write_json
-
-    p = params_from_args(args)
-    out = getattr(args, "out", None)
-    folder = check_writable(out) if out is not None else None  # fail before solving
-    res = run_block(p)
+def run(p: BlockParams, out: str | None = None, comm: MPI.Comm = MPI.COMM_WORLD
+        ) -> dict[str, Any]:
+    """The CLI's run (``python -m dolfinx_cell block``): :func:`run_block`'s JSON summary."""
+    res = run_block(p, out, comm)
     res.pop("simulation")
-    res["params"] = asdict(p)
-    if folder is not None:
-        write_json(folder / "summary.json", res)
-        write_csv(folder / "block.csv", ["t", "strain_zz", "strain_rr", "exact"],
-                  list(zip(res["t"], res["strain_zz"], res["strain_rr"], res["exact"])))
     return res
+
+
+#: the CLI's parameters
+Params = BlockParams

@@ -26,37 +26,39 @@ time); the files written so far stay readable. Files and figure: :mod:`.pipette_
 
 from __future__ import annotations
 
-import argparse
 import math
-import time as _time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 from mpi4py import MPI
 
-from meshes import MeshSpec
+from ..meshes import MeshSpec
 
-from ..contact import ContactError, ContactSettings, ContactSimulation
-from ..deformation import Deformation, StrainWatch, ValidityStop, inversion
+from .. import runner
+from ..deformation import Deformation, StrainWatch, inversion
+from ..errors import ValidityStop
 from ..fields import Constant, Scaled, TimeFunction, ramp
 from ..loads import NormalTraction, Symmetry
 from ..materials import kelvin_voigt
 from ..obstacles import Cone
-from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
+from ..runner import Record
+from ..params import choice
+from ..scene import CONTACT_METHODS, ContactSettings, Discretization, Geometry, Outputs, Scene, TimeGrid
 from ..validation import check_nu
-from .pipette_output import RunFiles, deformed_triangles
+from .pipette_output import ShapeAlbum, deformed_triangles
 
-__all__ = ["DYN_PER_CM2", "Deformation", "PipetteParams", "ValidityStop", "add_arguments",
-           "contact_settings", "deformed_triangles", "main", "observe", "params_from_args",
-           "pipette_scene", "run_pipette"]
+__all__ = ["DYN_PER_CM2", "FLAGS", "Params", "PipetteObserver", "PipetteParams",
+           "contact_settings", "deformed_triangles", "observe", "pipette_scene", "run",
+           "run_pipette", "summarize"]
 
 DYN_PER_CM2 = 0.1  # Pa
 
 
 @dataclass(frozen=True)
 class PipetteParams:
-    """Parameters of the tapered-micropipette scene (µm, s, Pa; pressures in dyn/cm²)."""
+    """Parameters of the tapered-micropipette scene (µm, s, Pa; pressures in dyn/cm²; mesh
+    sizes are fractions of the radius R, as in every scene). Validated when built."""
 
     radius: float = 4.0  # cell radius R (µm)
     half_angle_deg: float = 2.0  # taper half-angle α (degrees), in (0, 45)
@@ -67,19 +69,22 @@ class PipetteParams:
     dp_initial: float = 25.0  # first pressure level (dyn/cm²), held t_hold
     dp: float = 25.0  # second (final) level (dyn/cm²); = dp_initial: one level only
     t_hold: float = 30.0  # duration of each level (s)
-    model: str = "passive"  # passive | temporal
+    model: str = choice("passive", ("passive", "temporal"))  # passive | temporal
     tau: float = 10.0  # temporal model: duration of the linear drop (s)
     drop_E: float = 0.5  # temporal model: relative drop of E
     drop_eta: float = 0.35  # temporal model: relative drop of η
-    contact: str = "lagrange"  # lagrange | penalty
-    penalty: float = 1e3  # penalty factor β: κ = β E / h_surface
-    h: float = 0.8  # interior mesh size (µm)
-    h_surface: float = 0.4  # mesh size at the cell surface (µm)
+    contact: str = choice("lagrange", CONTACT_METHODS)  # contact by multipliers or penalty
+    penalty_factor: float = 1e3  # penalty factor β (κ = β E / (h_surface R)), in (0, 1e12]
+    h: float = 0.2  # interior mesh size / R
+    h_surface: float = 0.1  # mesh size at the cell surface / R
     degree: int = 2  # Lagrange degree
     dt: float = 0.5  # time step (s)
     dt_min: float = 1e-3  # smallest step after halving (s)
     max_iterations: int = 50  # active-set / Newton iterations per step
     strain_limit: float = 0.1  # small-strain validity: max principal |ε| allowed
+
+    def __post_init__(self) -> None:
+        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field, before anything is built."""
@@ -89,8 +94,11 @@ class PipetteParams:
                 raise ValueError(f"{name} must be > 0, got {name}={v}")
 
         for name in ("radius", "E", "eta", "t_hold", "tau", "h", "h_surface", "dt", "dt_min",
-                     "penalty", "strain_limit"):
+                     "penalty_factor", "strain_limit"):
             pos(name)
+        if self.penalty_factor > 1e12:  # beyond it κ swamps K in double precision
+            raise ValueError(f"penalty_factor must lie in (0, 1e12], got "
+                             f"penalty_factor={self.penalty_factor}")
         if not 0.0 < self.half_angle_deg < 45.0:
             raise ValueError(f"half_angle must lie in (0, 45) degrees, got {self.half_angle_deg}")
         if self.entry_radius is not None and self.entry_radius < self.radius:
@@ -109,9 +117,9 @@ class PipetteParams:
                 raise ValueError(f"{name} must lie in [0, 1), got {name}={v}")
         if self.contact not in ("lagrange", "penalty"):
             raise ValueError(f"contact must be 'lagrange' or 'penalty', got {self.contact!r}")
-        if self.h > self.radius or self.h_surface > self.h:
-            raise ValueError(f"need h_surface <= h <= radius, got h={self.h}, "
-                             f"h_surface={self.h_surface}, radius={self.radius}")
+        if self.h > 1.0 or self.h_surface > self.h:
+            raise ValueError(f"need h_surface <= h <= 1 (fractions of the radius), got "
+                             f"h={self.h}, h_surface={self.h_surface}")
         if self.dt > self.t_hold or self.dt_min > self.dt:
             raise ValueError(f"need dt_min <= dt <= t_hold, got dt={self.dt}, "
                              f"dt_min={self.dt_min}, t_hold={self.t_hold}")
@@ -145,9 +153,16 @@ def _pressure_history(p: PipetteParams) -> TimeFunction:
     return TimeFunction(f, bps, bps, f"ΔP levels {p.dp_initial}->{p.dp} dyn/cm²")
 
 
+def contact_settings(p: PipetteParams) -> ContactSettings:
+    """Contact on the whole surface; penalty κ = β E / (h_surface R)."""
+    return ContactSettings(method=p.contact, boundaries=("surface_lower", "surface_upper"),
+                           penalty_stiffness=p.penalty_factor * p.E / (p.h_surface * p.radius),
+                           length_scale=p.radius,
+                           dt_min=p.dt_min, max_iterations=p.max_iterations)
+
+
 def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
-    """The scene of parameters ``p`` (validated first)."""
-    p.validate()
+    """The scene of parameters ``p``."""
     if p.model == "temporal":
         E = Scaled(Constant(p.E), ramp(0.0, p.tau, 1.0, 1.0 - p.drop_E))
         eta = Scaled(Constant(p.eta), ramp(0.0, p.tau, 1.0, 1.0 - p.drop_eta))
@@ -157,13 +172,15 @@ def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
     return Scene(
         name="pipette",
         geometry=Geometry("half_disk", {"radius": p.radius},
-                          MeshSpec(h=p.h, h_surface=p.h_surface if p.h_surface < p.h else None,
+                          MeshSpec(h=p.h * p.radius,
+                                   h_surface=p.h_surface * p.radius if p.h_surface < p.h else None,
                                    refine_width=0.3 * p.radius, order=2)),
         material=mat,
         loads=(NormalTraction(("surface_lower",), -p.dp_initial * DYN_PER_CM2,
                               _pressure_history(p), label="driving pressure ΔP"),),
         constraints=(Symmetry("axis", 0),),
         obstacles=(p.cone(),),
+        contact=contact_settings(p),
         time=TimeGrid(p.t_end, p.dt),
         discretization=Discretization(degree=p.degree),
         outputs=outputs,
@@ -171,14 +188,7 @@ def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
     )
 
 
-def contact_settings(p: PipetteParams) -> ContactSettings:
-    """Contact on the whole surface; penalty κ = β E / h_surface."""
-    return ContactSettings(method=p.contact, boundaries=("surface_lower", "surface_upper"),
-                           penalty=p.penalty * p.E / p.h_surface, length_scale=p.radius,
-                           dt_min=p.dt_min, max_iterations=p.max_iterations)
-
-
-def observe(sim: ContactSimulation, p: PipetteParams) -> dict[str, float]:
+def observe(sim: Any, p: PipetteParams) -> dict[str, float]:
     """Displacement, D, contact length and peak pressure at the current state."""
     R = p.radius
     ends = sim.point_values(np.array([[0.0, -R * (1 - 1e-12)], [0.0, R * (1 - 1e-12)]]))
@@ -189,7 +199,7 @@ def observe(sim: ContactSimulation, p: PipetteParams) -> dict[str, float]:
     pr = nd["pressure"][nd["active"]]
     return {
         "t": float(sim.t),
-        "dp_dyn_cm2": float(sim._load_constants[0][0].value) * p.dp_initial,
+        "dp_dyn_cm2": sim.load_factors()[0] * p.dp_initial,
         "displacement_um": d_trail,
         "deformed_length_um": 2 * R + d_lead - d_trail,
         "leading_edge_z_um": R + d_lead,
@@ -209,125 +219,92 @@ def _inversion(ob: dict[str, Any], cone: Cone) -> str | None:
     return why
 
 
-def run_pipette(p: PipetteParams, folder: str | None = None,
+class PipetteObserver:
+    """Observer: displacement, length, contact, strain validity and the level ends.
+
+    :meth:`stop` ends the run when the cell inverts or passes the cone apex.
+    """
+
+    def __init__(self, p: PipetteParams):
+        self.p, self.cone = p, p.cone()
+        self.watch = StrainWatch(p.strain_limit)
+        self.levels: list[dict[str, Any]] = []
+        self.ends = [p.t_hold, 2 * p.t_hold] if p.two_levels else [p.t_hold]
+        self.why: str | None = None  # why the state left the model's range
+
+    def start(self, sim: Any) -> None:
+        self.deform = Deformation(sim)
+        self.album = ShapeAlbum(sim)
+
+    def __call__(self, sim: Any) -> dict[str, Any]:
+        ob: dict[str, Any] = observe(sim, self.p)
+        cells, e, jmin = self.deform.evaluate()
+        self.watch.update(sim.t, e)
+        ob.update(max_strain=e, min_jacobian=jmin, small_strain_valid=self.watch.valid)
+        if sim.t == 0.0 and not self.album.count:
+            self.album.add("t = 0 s (undeformed)", cells)
+        levels = self.levels
+        if any(abs(sim.t - te) < 1e-9 for te in self.ends) and not (
+                levels and levels[-1]["t"] == sim.t):
+            levels.append({k: ob[k] for k in ("t", "dp_dyn_cm2", "displacement_um",
+                                              "deformed_length_um", "contact_length_um")})
+            levels[-1].update(max_strain=self.watch.max_strain, small_strain_valid=self.watch.valid)
+            self.album.add(f"end of ΔP = {ob['dp_dyn_cm2']:g} dyn/cm², t = {sim.t:g} s", cells)
+        self.why = _inversion(ob, self.cone)
+        if self.why is not None:
+            self.album.add(f"stopped at t = {sim.t:g} s", cells)
+        return ob
+
+    def stop(self, row: dict[str, Any]) -> str | None:
+        """Why the run must stop at ``row`` (None: it goes on)."""
+        return None if self.why is None else f"run stopped at t={row['t']:.6g} s: {self.why}"
+
+
+def summarize(p: PipetteParams, obs: PipetteObserver, rec: Record) -> dict[str, Any]:
+    """Levels, final displacement and length, validity, iteration counts and the series."""
+    last = obs.levels[-1] if obs.levels else {}
+    c = rec.simulation.counters
+    return {
+        "params": asdict(p),
+        "levels": obs.levels,
+        "displacement_um": last.get("displacement_um"),
+        "deformed_length_um": last.get("deformed_length_um"),
+        "max_penetration": max(r["max_penetration_um"] for r in rec.rows) / p.radius,
+        "max_strain": obs.watch.max_strain,
+        "strain_limit": p.strain_limit,
+        "small_strain_valid": obs.watch.valid,
+        "strain_limit_exceeded_at_s": obs.watch.exceeded_at,
+        "newton_iterations_total": c.newton_iterations + c.active_set_iterations,
+        "step_cuts": c.step_cuts,
+        "num_dofs": rec.simulation.num_dofs(),
+        "run_time_s": rec.wall_time,
+        "series": rec.rows,
+    }
+
+
+def run_pipette(p: PipetteParams, out: str | None = None,
                 comm: MPI.Comm = MPI.COMM_WORLD) -> dict[str, Any]:
     """Run the scene; returns the result dict (levels, series, validity, counters, timings).
 
-    With ``folder``: ``pipette.csv``/``pipette.json`` (time series), ``pipette.xdmf``
+    With ``out``: ``pipette.csv``/``pipette.json`` (time series), ``pipette.xdmf``
     (the displacement at every output time, flushed as it goes) and
     ``pipette_shapes.png`` (deformed meshes at the start and the end of each level).
     On a contact failure below ``dt_min`` the series so far is written and
     :class:`ContactError` is raised; on inversion or a leading edge past the apex the
     files so far are written and :class:`ValidityStop` (with ``.result``) is raised.
     """
-    t0 = _time.perf_counter()
-    sim = ContactSimulation(pipette_scene(p), contact_settings(p), comm=comm)
-    cone = p.cone()
-    deform, watch = Deformation(sim), StrainWatch(p.strain_limit)
-    series: list[dict[str, Any]] = []
-    levels: list[dict[str, Any]] = []
-    state: dict[str, Any] = {"stopped": None}
-    ends = [p.t_hold, 2 * p.t_hold] if p.two_levels else [p.t_hold]
-    files = RunFiles(folder, sim, comm)
-    album = files.album
-
-    def record(s: ContactSimulation) -> None:
-        ob: dict[str, Any] = observe(s, p)
-        cells, e, jmin = deform.evaluate()
-        watch.update(s.t, e)
-        ob.update(max_strain=e, min_jacobian=jmin, small_strain_valid=watch.valid)
-        series.append(ob)
-        if len(series) == 1 or s.t > series[-2]["t"]:
-            files.frame(s.t, s.u)  # one frame per time (a jump step repeats its time)
-        if s.t == 0.0 and not album.count:
-            album.add("t = 0 s (undeformed)", cells)
-        if any(abs(s.t - te) < 1e-9 for te in ends) and not (levels and levels[-1]["t"] == s.t):
-            levels.append({k: ob[k] for k in ("t", "dp_dyn_cm2", "displacement_um",
-                                              "deformed_length_um", "contact_length_um")})
-            levels[-1].update(max_strain=watch.max_strain, small_strain_valid=watch.valid)
-            album.add(f"end of ΔP = {ob['dp_dyn_cm2']:g} dyn/cm², t = {s.t:g} s", cells)
-        why = _inversion(ob, cone)
-        if why is not None:
-            state["stopped"] = f"run stopped at t={s.t:.6g} s: {why}"
-            album.add(f"stopped at t = {s.t:g} s", cells)
-            raise ValidityStop(state["stopped"], {})
-
-    def result() -> dict[str, Any]:
-        last = levels[-1] if levels else {}
-        return {
-            "params": asdict(p),
-            "levels": levels,
-            "displacement_um": last.get("displacement_um"),
-            "deformed_length_um": last.get("deformed_length_um"),
-            "max_penetration": max(r["max_penetration_um"] for r in series) / p.radius,
-            "max_strain": watch.max_strain,
-            "strain_limit": p.strain_limit,
-            "small_strain_valid": watch.valid,
-            "strain_limit_exceeded_at_s": watch.exceeded_at,
-            "stopped": state["stopped"],
-            "newton_iterations_total": sim.stats["newton_iterations"]
-            + sim.stats["active_set_iterations"],
-            "step_cuts": sim.stats["step_cuts"],
-            "num_dofs": sim.num_dofs(),
-            "run_time_s": _time.perf_counter() - t0,
-            "series": series,
-        }
-
-    try:
-        sim.run(record)
-    except ContactError:
-        files.finish(series, result, cone, p.strain_limit, complete=False)
-        raise
-    except ValidityStop as stop:
-        files.finish(series, result, cone, p.strain_limit)  # a complete record up to the stop
-        raise ValidityStop(str(stop), result()) from None
-    files.finish(series, result, cone, p.strain_limit)
-    return result()
+    obs = PipetteObserver(p)
+    rec = runner.run(pipette_scene(p), [obs], out, comm,
+                     summarize=lambda r: summarize(p, obs, r),
+                     finish=lambda r, folder: obs.album.plot(
+                         folder / "pipette_shapes.png", obs.cone, p.strain_limit))
+    if rec.stopped is not None:
+        raise ValidityStop(rec.stopped, rec.summary)
+    return rec.summary
 
 
-# ---------------------------------------------------------------------- CLI
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Scene options of ``python -m dolfinx_cell pipette``."""
-    d = PipetteParams()
-    parser.add_argument("--dp", type=float, default=d.dp,
-                        help="final ΔP in dyn/cm² (25: one level; 50, 75: step at t_hold)")
-    parser.add_argument("--dp-initial", type=float, default=d.dp_initial,
-                        help="first ΔP level in dyn/cm²")
-    parser.add_argument("--model", choices=("passive", "temporal"), default=d.model)
-    parser.add_argument("--tau", type=float, default=d.tau, help="temporal drop duration (s)")
-    parser.add_argument("--contact", choices=("lagrange", "penalty"), default=d.contact)
-    parser.add_argument("--penalty", type=float, default=d.penalty,
-                        help="penalty factor β (κ = β E / h_surface)")
-    parser.add_argument("--half-angle", type=float, default=d.half_angle_deg,
-                        help="taper half-angle (degrees)")
-    parser.add_argument("--radius", type=float, default=d.radius, help="cell radius (µm)")
-    parser.add_argument("--entry-radius", type=float, default=None,
-                        help="taper entry radius (µm, default: the cell radius)")
-    parser.add_argument("--t-hold", type=float, default=d.t_hold, help="level duration (s)")
-    parser.add_argument("--dt", type=float, default=d.dt, help="time step (s)")
-    parser.add_argument("--h", type=float, default=d.h, help="interior mesh size (µm)")
-    parser.add_argument("--h-surface", type=float, default=d.h_surface,
-                        help="surface mesh size (µm)")
-    parser.add_argument("--degree", type=int, default=d.degree, help="Lagrange degree")
-
-
-def params_from_args(args: argparse.Namespace) -> PipetteParams:
-    """The parameters of parsed CLI arguments (not yet validated)."""
-    return replace(PipetteParams(), dp=args.dp, dp_initial=args.dp_initial, model=args.model,
-                   tau=args.tau, contact=args.contact, penalty=args.penalty,
-                   half_angle_deg=args.half_angle, radius=args.radius,
-                   entry_radius=args.entry_radius, t_hold=args.t_hold, dt=args.dt,
-                   h=args.h, h_surface=args.h_surface, degree=args.degree)
-
-
-def main(args: argparse.Namespace) -> dict:
-    """Run from parsed CLI arguments; the result dict is printed by the CLI."""
-    p = params_from_args(args)
-    p.validate()
-    try:
-        return run_pipette(p, getattr(args, "out", None))
-    except ValidityStop as stop:
-        raise SystemExit(f"dolfinx_cell: {stop}") from None
-    except ContactError as err:
-        msg = " ".join(str(err).split())
-        raise SystemExit(f"dolfinx_cell: error: {msg}") from None
+#: the CLI's parameters (``python -m dolfinx_cell pipette --help``), its run and the
+#: options that are not ``--field-name``
+Params = PipetteParams
+run = run_pipette
+FLAGS = {"half_angle_deg": "--half-angle"}

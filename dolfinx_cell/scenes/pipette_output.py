@@ -3,14 +3,12 @@
 :func:`deformed_triangles` gathers the deformed mesh x + u with one value per triangle on
 rank 0; :class:`ShapeAlbum` collects labelled snapshots during a run and
 :func:`plot_shapes` draws them (mirrored about the axis, with the cone wall), saved
-atomically by :func:`dolfinx_cell.io.save_figure`. :class:`RunFiles` owns the files of
-one run (``pipette.xdmf`` as it goes; ``pipette.csv``, ``pipette.json`` and
-``pipette_shapes.png`` at the end, also after a failure).
+atomically by :func:`dolfinx_cell.io.save_figure`. The run's other files are the
+runner's (:mod:`dolfinx_cell.runner`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +17,7 @@ import numpy as np
 from .. import compat
 from ..obstacles import Cone
 
-__all__ = ["RunFiles", "ShapeAlbum", "deformed_triangles", "plot_shapes"]
+__all__ = ["ShapeAlbum", "deformed_triangles", "plot_shapes"]
 
 Shape = tuple[str, np.ndarray, np.ndarray]  # (label, triangles (m, 3, 2), value per triangle)
 
@@ -115,57 +113,3 @@ class ShapeAlbum:
         """Write the figure on rank 0 if there is any snapshot (no-op elsewhere)."""
         if self.shapes and self.sim.comm.rank == 0:
             plot_shapes(path, self.shapes, cone, limit)
-
-
-class RunFiles:
-    """The files of one run in ``folder`` (None: no files, only the album is kept).
-
-    Args:
-        folder: output folder (checked writable on construction) or None.
-        sim: the simulation (its mesh for the XDMF, its state for the shapes).
-        comm: the communicator of the run.
-
-    Attributes:
-        album: the deformed-shape snapshots for ``pipette_shapes.png``.
-    """
-
-    def __init__(self, folder: str | None, sim: Any, comm: Any):
-        from .. import io
-
-        self.out = Path(folder) if folder else None
-        self.comm = comm
-        self.album = ShapeAlbum(sim)
-        self._xdmf = None
-        if self.out is not None:
-            io.check_writable(self.out, comm)
-            self._xdmf = io.XDMFWriter(self.out / "pipette.xdmf", sim.mesh)
-
-    def frame(self, t: float, u: Any) -> None:
-        """Append the displacement at time ``t`` to ``pipette.xdmf`` (flushed)."""
-        if self._xdmf is not None:
-            self._xdmf.write(t, u)
-
-    def finish(self, series: list[dict[str, Any]], result: Callable[[], dict[str, Any]],
-               cone: Cone, limit: float, complete: bool = True) -> None:
-        """Write ``pipette.csv``, ``pipette.json`` and the figure; settle the XDMF.
-
-        Args:
-            series: the time-series rows (one dict per output time, same keys).
-            result: builds the result dict written to ``pipette.json``.
-            cone: the pipette wall (for the figure).
-            limit: the strain limit (for the figure's colour scale).
-            complete: True: close the XDMF as a complete record (normal end or a
-                validity stop); False: abandon it (contact failure).
-        """
-        if complete and self._xdmf is not None:
-            self._xdmf.close()
-        if self.out is not None:
-            from .. import io
-
-            keys = list(series[0].keys())
-            io.write_csv(self.out / "pipette.csv", keys, [[r[k] for k in keys] for r in series],
-                         self.comm)
-            io.write_json(self.out / "pipette.json", result(), self.comm)
-            self.album.plot(self.out / "pipette_shapes.png", cone, limit)
-        if not complete and self._xdmf is not None:
-            self._xdmf.abandon()

@@ -8,61 +8,80 @@ The strains are the change of length along the axis (2 u_z(pole) / 2R) and acros
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from mpi4py import MPI
 
-from meshes import MeshSpec
-
+from .. import compat, runner
 from ..analytic.sphere import sphere_solution
+from ..kinematics import von_mises
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import elastic
+from ..meshes import MeshSpec
 from ..observables import AxisStrains
+from ..params import choice
+from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene
-from ..validation import check_even_n, check_nu
+from ..validation import check_even_n, check_finite, check_nu, check_positive
+
+FORMULATIONS = ("displacement", "mixed")
 
 __all__ = [
+    "Params",
     "SphereParams",
-    "add_arguments",
+    "SphereStrains",
     "analytic_strains",
-    "main",
+    "run",
     "run_sphere",
     "sphere_scene",
-    "sphere_strains",
+    "summarize",
 ]
 
 
 @dataclass(frozen=True)
 class SphereParams:
-    """Parameters of the Appendix 1 benchmark."""
+    """Parameters of the Appendix 1 benchmark (nondimensional; validated when built).
+
+    Mesh sizes are fractions of the radius R, as in every scene.
+    """
 
     n: int = 2  # exponent of cosⁿθ; even, >= 0
-    nu: float = 0.49  # Poisson ratio
-    G: float = 1.0  # shear modulus (nondimensional)
+    nu: float = 0.49  # Poisson ratio, in (-1, 0.5)
+    G: float = 1.0  # shear modulus (nondimensional; Young's E = 2G(1 + ν))
     sigma0: float = 0.1355  # peak normal stress at the pole (σ0/G of Table 4.5)
-    radius: float = 1.0  # sphere radius
-    h: float = 0.25  # interior mesh size
-    h_surface: float | None = 0.05  # mesh size at the surface (None or >= h: uniform h)
+    radius: float = 1.0  # sphere radius R
+    h: float = 0.25  # interior mesh size / R, in (0, 1]
+    h_surface: float | None = 0.05  # mesh size at the surface / R, in (0, h] (None: h)
     degree: int = 3  # Lagrange degree (P3 default: see docs/validation.md)
-    order: int = 2  # geometric order (2: curved surface)
-    formulation: str = "displacement"  # displacement | mixed
+    order: int = 2  # geometric order of the cells (2: curved surface)
+    formulation: str = choice("displacement", FORMULATIONS)  # displacement | mixed (u–p)
+
+    def __post_init__(self) -> None:
+        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
         check_even_n(self.n)
         check_nu(self.nu)
-        if not self.G > 0:
-            raise ValueError(f"G must be > 0, got G={self.G}")
-        if not self.radius > 0:
-            raise ValueError(f"radius must be > 0, got radius={self.radius}")
-        if not self.sigma0 == self.sigma0:  # NaN
-            raise ValueError(f"sigma0 must be a number, got sigma0={self.sigma0}")
-        if not 0 < self.h <= self.radius:
-            raise ValueError(f"mesh size h must lie in (0, radius={self.radius}], got h={self.h}")
-        if self.h_surface is not None and not self.h_surface > 0:
-            raise ValueError(f"h_surface must be > 0, got h_surface={self.h_surface}")
-        if not isinstance(self.degree, (int, np.integer)) or self.degree < 1:
-            raise ValueError(f"degree must be an integer >= 1, got degree={self.degree}")
+        check_positive("G", self.G)
+        check_positive("radius", self.radius)
+        check_finite("sigma0", self.sigma0)
+        if not 0 < self.h <= 1.0:
+            raise ValueError(f"mesh size h must lie in (0, 1] (a fraction of the radius), "
+                             f"got h={self.h}")
+        if self.h_surface is not None and not 0 < self.h_surface <= self.h:
+            raise ValueError(
+                f"h_surface must lie in (0, h={self.h}], got h_surface={self.h_surface}")
+        for name in ("degree", "order"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {name}={v}")
+        if self.formulation not in FORMULATIONS:
+            raise ValueError(f"formulation must be one of {FORMULATIONS}, got "
+                             f"formulation={self.formulation!r}")
 
     @property
     def E(self) -> float:
@@ -71,12 +90,12 @@ class SphereParams:
 
 def sphere_scene(p: SphereParams = SphereParams(), outputs: Outputs = Outputs()) -> Scene:
     """The Appendix 1 scene for parameters ``p``."""
-    p.validate()
-    hs = p.h_surface if p.h_surface is not None and p.h_surface < p.h else None
+    R = p.radius
+    hs = p.h_surface * R if p.h_surface is not None and p.h_surface < p.h else None
     return Scene(
         name="sphere",
-        geometry=Geometry("quarter_disk", {"radius": p.radius},
-                          MeshSpec(h=p.h, h_surface=hs, refine_width=0.5 * p.radius,
+        geometry=Geometry("quarter_disk", {"radius": R},
+                          MeshSpec(h=p.h * R, h_surface=hs, refine_width=0.5 * R,
                                    order=p.order)),
         material=elastic(p.E, p.nu),
         loads=(NormalTraction(("surface",), cos_power_profile(p.sigma0, p.n), label="σ0 cosⁿθ"),),
@@ -86,9 +105,20 @@ def sphere_scene(p: SphereParams = SphereParams(), outputs: Outputs = Outputs())
     )
 
 
-def sphere_strains(sim, radius: float = 1.0) -> tuple[float, float]:
-    """(axial, equatorial) strain: u_z at the pole and u_r at the equator over the radius."""
-    return AxisStrains(sim, radius)()
+class SphereStrains:
+    """Observer: the (axial, equatorial) strains u_z(pole)/R and u_r(equator)/R."""
+
+    def __init__(self, radius: float):
+        self.radius = radius
+        self.strains: AxisStrains | None = None
+
+    def start(self, sim: Any) -> None:
+        self.strains = AxisStrains(sim, self.radius)
+
+    def __call__(self, sim: Any) -> dict[str, float]:
+        assert self.strains is not None, "start(sim) comes first"
+        ax, eq = self.strains()
+        return {"strain_axis": ax, "strain_equator": eq}
 
 
 def analytic_strains(p: SphereParams) -> tuple[float, float]:
@@ -97,55 +127,25 @@ def analytic_strains(p: SphereParams) -> tuple[float, float]:
     return sol.strain_axis, sol.strain_equator
 
 
-def run_sphere(p: SphereParams, comm=None, out=None, body=None) -> dict:
-    """Solve the sphere for ``p`` and return the JSON-ready summary.
+def summarize(p: SphereParams, rec: Record) -> dict[str, Any]:
+    """Strains (FE and analytic), relative errors, dofs, timings (s) and versions.
 
-    Args:
-        p: parameters (validated before anything is built).
-        comm: MPI communicator (default: COMM_WORLD).
-        out: folder for ``summary.json`` and ``sphere.xdmf`` (None: write nothing); checked
-            for writability before the solve.
-        body: a prebuilt mesh (:class:`meshes.TaggedMesh`) to reuse.
-
-    Returns:
-        Strains (FE and analytic), relative errors, dofs, timings (s) and versions.
-        ``assembly_seconds`` is the matrix plus right-hand-side assembly, ``solve_seconds``
-        the linear solve (LU factorization and back-substitution), ``total_seconds``
-        mesh + forms (including any JIT) + assembly + solve.
+    ``assembly_seconds`` is the matrix plus right-hand-side assembly and ``solve_seconds``
+    the LU factorization and back-substitution, both measured by repeating them on the
+    solved system (u is unchanged); ``total_seconds`` is mesh + forms (including any
+    JIT) + the solve + output.
     """
-    import time
-
-    from mpi4py import MPI
-
-    from .. import compat
-    from ..io import XDMFWriter, check_writable, write_json
-    from ..problem import Simulation
-
-    comm = MPI.COMM_WORLD if comm is None else comm
-    scene = sphere_scene(p)
-    scene.validate()
-    folder = check_writable(out, comm) if out is not None else None
-    t_start = time.perf_counter()
-    sim_class: type = Simulation
-    if p.formulation == "mixed":
-        from ..mixed import MixedSimulation
-
-        sim_class = MixedSimulation
-    sim = sim_class(scene, comm=comm, body=body)
-    t0 = time.perf_counter()
-    sim.solve_static()
-    t_static = time.perf_counter() - t0
-    t_total = time.perf_counter() - t_start
-    # The assembly share of the static solve, measured by repeating it on the same forms;
-    # the factorization and back-substitution are repeated too, so u is unchanged.
+    sim, comm = rec.simulation, rec.simulation.comm
     t0 = time.perf_counter()
     sim.solver.assemble_matrix()
     sim.solver.assemble_rhs()
     t_asm = time.perf_counter() - t0
+    t0 = time.perf_counter()
     sim.solver.back_substitute()
-    ax, eq = sphere_strains(sim, p.radius)
+    t_solve = time.perf_counter() - t0
+    ax, eq = rec.rows[-1]["strain_axis"], rec.rows[-1]["strain_equator"]
     aax, aeq = analytic_strains(p)
-    result = {
+    return {
         "scene": "sphere",
         "n": int(p.n),
         "nu": float(p.nu),
@@ -156,6 +156,7 @@ def run_sphere(p: SphereParams, comm=None, out=None, body=None) -> dict:
         "h_surface": None if p.h_surface is None else float(p.h_surface),
         "degree": int(p.degree),
         "formulation": p.formulation,
+        "params": asdict(p),
         "strain_axis": ax,
         "strain_equator": eq,
         "analytic_axis": aax,
@@ -165,65 +166,30 @@ def run_sphere(p: SphereParams, comm=None, out=None, body=None) -> dict:
         "dofs": sim.num_dofs(),
         "cells": int(comm.allreduce(sim.mesh.topology.index_map(2).size_local)),
         "assembly_seconds": comm.allreduce(t_asm, op=MPI.MAX),
-        "solve_seconds": comm.allreduce(max(t_static - t_asm, 0.0), op=MPI.MAX),
-        "total_seconds": comm.allreduce(t_total, op=MPI.MAX),
+        "solve_seconds": comm.allreduce(t_solve, op=MPI.MAX),
+        "total_seconds": rec.wall_time,
         "mpi_size": comm.size,
         "dolfinx_version": compat.DOLFINX_VERSION,
     }
-    if folder is not None:
-        with XDMFWriter(folder / "sphere.xdmf", sim.mesh) as xw:
-            xw.write(0.0, sim.u, stress=sim.stress())
-        write_json(folder / "summary.json", result, comm)
-    return result
 
 
-def add_arguments(parser) -> None:
-    """The sphere's command-line options (``python -m dolfinx_cell sphere --help``)."""
-    d = SphereParams()
-    parser.add_argument("--n", type=int, default=d.n,
-                        help=f"even exponent of cosⁿθ (default {d.n})")
-    parser.add_argument("--nu", type=float, default=d.nu, help=f"Poisson ratio (default {d.nu})")
-    parser.add_argument("--E", type=float, default=None,
-                        help="Young's modulus (default: shear modulus G = 1)")
-    parser.add_argument("--sigma0", type=float, default=d.sigma0,
-                        help=f"peak normal stress at the pole (default {d.sigma0})")
-    parser.add_argument("--h", type=float, default=d.h,
-                        help=f"interior mesh size, sphere radius 1 (default {d.h})")
-    parser.add_argument("--h-surface", type=float, default=None,
-                        help=f"mesh size at the surface (default {d.h_surface}, or h if smaller)")
-    parser.add_argument("--degree", type=int, default=d.degree,
-                        help=f"Lagrange degree of the displacement (default {d.degree})")
-    parser.add_argument("--formulation", default=d.formulation,
-                        help="displacement (default) or mixed (Taylor–Hood u–p)")
+def run_sphere(p: SphereParams, out: str | None = None, comm: MPI.Comm = MPI.COMM_WORLD, *,
+               body: Any = None) -> dict[str, Any]:
+    """Solve the sphere for ``p`` and return the summary of :func:`summarize`.
+
+    Args:
+        p: parameters (validated when they were made).
+        out: folder for ``sphere.json``, ``sphere.csv`` and ``sphere.xdmf`` (displacement
+            and von Mises stress); None: write nothing. Checked before anything is built.
+        comm: MPI communicator.
+        body: a prebuilt mesh (:class:`~dolfinx_cell.meshes.TaggedMesh`) to reuse.
+    """
+    rec = runner.run(sphere_scene(p), [SphereStrains(p.radius)], out, comm, body=body,
+                     fields={"von_mises": lambda s: von_mises(s.stress())},
+                     summarize=lambda r: summarize(p, r))
+    return rec.summary
 
 
-def params_from_args(args) -> SphereParams:
-    """SphereParams from parsed options, validated (ValueError names the bad field)."""
-    import math
-
-    if args.E is not None and not (math.isfinite(args.E) and args.E > 0):
-        raise ValueError(f"E must be > 0, got E={args.E}")
-    check_nu(args.nu)  # before G = E / (2(1 + nu)) is formed
-    d = SphereParams()
-    if args.h_surface is None:
-        hs = d.h_surface
-    else:
-        if not 0 < args.h_surface <= args.h:
-            raise ValueError(
-                f"h_surface must lie in (0, h={args.h}], got h_surface={args.h_surface}"
-            )
-        hs = args.h_surface
-    G = d.G if args.E is None else args.E / (2.0 * (1.0 + args.nu))
-    p = SphereParams(n=args.n, nu=args.nu, G=G, sigma0=args.sigma0, h=args.h, h_surface=hs,
-                     degree=args.degree, formulation=args.formulation)
-    p.validate()
-    if p.formulation not in ("displacement", "mixed"):
-        raise ValueError(
-            f"formulation must be 'displacement' or 'mixed', got formulation={p.formulation!r}"
-        )
-    return p
-
-
-def main(args) -> dict:
-    """Run the sphere from parsed command-line options; returns the JSON summary."""
-    return run_sphere(params_from_args(args), out=args.out)
+#: the CLI's parameters (``python -m dolfinx_cell sphere --help``) and its run
+Params = SphereParams
+run = run_sphere

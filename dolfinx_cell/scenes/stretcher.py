@@ -24,9 +24,7 @@ inside the "< 6 % up to 2.5 s" the thesis states; strains are linear in σ0.
 
 from __future__ import annotations
 
-import argparse
 import math
-import time as _time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -34,20 +32,27 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from meshes import MeshSpec
+from ..meshes import MeshSpec
 
+from .. import runner
 from ..fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, step
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import GeneralizedMaxwell, fluid3
+from ..observables import AxisStrains, SpringVonMises
+from ..params import choice
+from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
 from ..validation import check_even_n, check_nu
 
 __all__ = [
     "PARAMETER_SETS",
+    "Params",
+    "StretcherObserver",
     "StretcherParams",
-    "add_arguments",
-    "main",
+    "plot_strains",
+    "run",
     "run_stretcher",
+    "summarize",
     "stretcher_material",
     "stretcher_scene",
 ]
@@ -66,18 +71,19 @@ FORMS = ("exp", "linear", "log")
 
 @dataclass(frozen=True)
 class StretcherParams:
-    """Parameters of the optical-stretcher scene (physical units: µm, s, Pa)."""
+    """Parameters of the optical-stretcher scene (physical units: µm, s, Pa; mesh sizes are
+    fractions of the radius R, as in every scene). Validated when built."""
 
     n: int = 18  # exponent of σ0 cosⁿθ; even, >= 0 (Fig. 4.8 uses 18)
     t_load: float = 2.5  # the load is on for 0 <= t < t_load (s)
     cortex: float = 0.2  # cortical thickness as a fraction of the radius, in (0, 1)
     alpha: float = 2.5  # steepness α of the profile (eq. 80-83), >= 0
-    profile: str = "exp"  # exp | linear | log
-    params: str = "table43"  # table42-0.2s | table42-2.5s | table43
+    profile: str = choice("exp", FORMS)  # profile form: exp | linear | log
+    params: str = choice("table43", tuple(PARAMETER_SETS))  # parameter set (Tables 4.2, 4.3)
     sigma0: float = 7.5  # peak normal stress on the laser axis (Pa), > 0
     radius: float = 13.75  # cell radius (µm)
     nucleus: float | None = None  # nucleus radius as a fraction of R (None: no nucleus)
-    nucleus_material: tuple[float, float, float] = (600.0, 1.0e5, 75.0)  # nucleus (k, η1, η2)
+    nucleus_material: tuple[float, float, float] = (600.0, 1.0e5, 75.0)  # nucleus k, η1, η2 (Pa, Pa·s)
     nu: float = 0.49  # Poisson ratio of every region
     t_end: float = 6.0  # total simulated time (s)
     dt: float = 0.05  # time step (s)
@@ -86,6 +92,9 @@ class StretcherParams:
     degree: int = 2  # Lagrange degree of the displacement
     vm_time: float | None = None  # time of the von Mises map and maximum (None: t_load)
     xdmf_times: tuple[float, ...] | None = None  # field output times (None: 0, vm_time, t_end)
+
+    def __post_init__(self) -> None:
+        self.validate()
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (before any mesh or solve)."""
@@ -168,10 +177,15 @@ def stretcher_material(p: StretcherParams) -> GeneralizedMaxwell:
     return fluid3(k, eta1, eta2, p.nu)
 
 
-def stretcher_scene(p: StretcherParams = StretcherParams(), outputs: Outputs = Outputs(),
+def stretcher_scene(p: StretcherParams = StretcherParams(), outputs: Outputs | None = None,
                     material: GeneralizedMaxwell | None = None) -> Scene:
-    """The optical-stretcher scene; ``material`` overrides the 3pF (e.g. an elastic check)."""
-    p.validate()
+    """The optical-stretcher scene; ``material`` overrides the 3pF (e.g. an elastic check).
+
+    Fields are written at ``p.xdmf_times`` (default: 0, ``vm_time`` and ``t_end``).
+    """
+    if outputs is None:
+        times = p.xdmf_times if p.xdmf_times is not None else (0.0, p.map_time, p.t_end)
+        outputs = Outputs(xdmf_times=tuple(sorted(set(times))))
     R = p.radius
     radii = (p.rho_c * R,) if p.nucleus is None else (p.nucleus * R, p.rho_c * R)
     hs = p.h_surface * R if p.h_surface is not None and p.h_surface < p.h else None
@@ -191,8 +205,62 @@ def stretcher_scene(p: StretcherParams = StretcherParams(), outputs: Outputs = O
     )
 
 
-def run_stretcher(p: StretcherParams = StretcherParams(), comm: MPI.Comm = MPI.COMM_WORLD,
-                  folder: str | Path | None = None,
+class StretcherObserver:
+    """Observer: axis strains and the spring von Mises maximum; the map at ``vm_time``."""
+
+    def __init__(self, p: StretcherParams, keep_map: bool = False):
+        self.p, self.keep_map = p, keep_map
+        self.found: dict[str, Any] = {}
+        self.tol = 1e-9 * p.dt
+
+    def start(self, sim: Any) -> None:
+        self.strains = AxisStrains(sim, self.p.radius)
+        self.vm = SpringVonMises(sim, self.p.radius)
+
+    def __call__(self, sim: Any) -> dict[str, float]:
+        ea, ep = self.strains()
+        m = self.vm.maximum()
+        if "vm" not in self.found and abs(sim.t - self.p.map_time) <= self.tol:
+            self.found["vm"] = m  # first visit: before any jump there
+            if self.keep_map:
+                parts = sim.comm.allgather((self.vm.coords.copy(), self.vm.values().copy()))
+                self.found["map"] = {"r": np.concatenate([c[:, 0] for c, _ in parts]),
+                                     "z": np.concatenate([c[:, 1] for c, _ in parts]),
+                                     "vm": np.concatenate([v for _, v in parts])}
+        return {"strain_axis": ea, "strain_perp": ep, "vm_max_series": m.value}
+
+
+def summarize(p: StretcherParams, obs: StretcherObserver, rec: Record) -> dict[str, Any]:
+    """Peak and residual strains, the von Mises maximum at ``vm_time`` and the series."""
+    m = obs.found.get("vm")
+    if m is None:
+        raise ValueError(f"vm_time={p.map_time} is not a time of the grid (dt={p.dt})")
+    ax = rec.column("strain_axis")
+    ipk = int(np.argmax(ax))
+    cols = rec.columns()
+    return {
+        "peak_strain_axis": float(ax[ipk]),
+        "t_peak": cols["t"][ipk],
+        "residual_strain_axis": float(ax[-1]),
+        "residual_strain_perp": float(cols["strain_perp"][-1]),
+        "vm_max": m.value,
+        "vm_max_rho": m.rho,
+        "vm_max_theta": m.theta,
+        "vm_max_theta_deg": math.degrees(m.theta),
+        "vm_time": p.map_time,
+        "times": cols["t"],
+        "strain_axis": cols["strain_axis"],
+        "strain_perp": cols["strain_perp"],
+        "vm_max_series": cols["vm_max_series"],
+        "params": asdict(p),
+        "num_dofs": rec.simulation.num_dofs(),
+        "num_ranks": rec.simulation.comm.size,
+        "wall_time": rec.wall_time,
+    }
+
+
+def run_stretcher(p: StretcherParams = StretcherParams(), out: str | Path | None = None,
+                  comm: MPI.Comm = MPI.COMM_WORLD, *,
                   material: GeneralizedMaxwell | None = None,
                   keep_map: bool = False) -> dict[str, Any]:
     """Run the scene and return its observables (identical on every rank).
@@ -201,7 +269,7 @@ def run_stretcher(p: StretcherParams = StretcherParams(), comm: MPI.Comm = MPI.C
     quadrature point at ``vm_time`` with their (r, z), gathered on every rank (for plots;
     not written to the JSON file).
 
-    With ``folder``, writes ``stretcher.json``, ``stretcher.csv``, ``stretcher.png`` and
+    With ``out``, writes ``stretcher.json``, ``stretcher.csv``, ``stretcher.png`` and
     ``stretcher.xdmf`` (displacement, spring von Mises and k, η1, η2 at the output times).
 
     Returns:
@@ -210,103 +278,26 @@ def run_stretcher(p: StretcherParams = StretcherParams(), comm: MPI.Comm = MPI.C
         ``vm_time`` and the time series ``times``, ``strain_axis``, ``strain_perp``,
         ``vm_max_series``, plus ``params``, ``num_dofs`` and ``wall_time``.
     """
-    from .. import io
-    from ..observables import AxisStrains, SpringVonMises
-    from ..problem import Simulation
-
-    p.validate()
-    if folder is not None:
-        folder = io.check_writable(folder, comm)
-    t0 = _time.perf_counter()
-    sim = Simulation(stretcher_scene(p, material=material), comm)
-    strains = AxisStrains(sim, p.radius)
-    vm = SpringVonMises(sim, p.radius)
-    t_map = p.map_time
-    out_times = sorted(set(p.xdmf_times if p.xdmf_times is not None else (0.0, t_map, p.t_end)))
-    xw = None
-    if folder is not None:
-        xw = io.XDMFWriter(Path(folder) / "stretcher.xdmf", sim.mesh)
-        mat = sim.scene.material
-        extras = {name: _as_ufl(mat.extra[name], sim) for name in ("k", "eta1", "eta2")
-                  if name in mat.extra}
-    rec: dict[str, list[float]] = {"times": [], "strain_axis": [], "strain_perp": [],
-                                   "vm_max_series": []}
-    found: dict[str, Any] = {}
-    written: set[float] = set()
-    tol = 1e-9 * p.dt
-
-    def callback(s: Any) -> None:
-        ea, ep = strains()
-        m = vm.maximum()
-        rec["times"].append(float(s.t))
-        rec["strain_axis"].append(ea)
-        rec["strain_perp"].append(ep)
-        rec["vm_max_series"].append(m.value)
-        if "vm" not in found and abs(s.t - t_map) <= tol:  # first visit: before any jump
-            found["vm"] = m
-            if keep_map:
-                parts = s.comm.allgather((vm.coords.copy(), vm.values().copy()))
-                found["map"] = {"r": np.concatenate([c[:, 0] for c, _ in parts]),
-                                "z": np.concatenate([c[:, 1] for c, _ in parts]),
-                                "vm": np.concatenate([v for _, v in parts])}
-        if xw is not None:
-            for t_out in out_times:
-                if abs(s.t - t_out) <= tol and t_out not in written:
-                    written.add(t_out)
-                    s.ctx.update(s.t)
-                    xw.write(s.t, s.u, extra={"von_mises_spring": vm.cell_average(), **extras})
-
-    try:
-        sim.run(callback)
-    except BaseException:
-        if xw is not None:
-            xw.abandon()
-        raise
-    if xw is not None:
-        xw.close()
-    m = found.get("vm")
-    if m is None:  # vm_time not on the grid: take the nearest recorded time's maximum
-        raise ValueError(f"vm_time={t_map} is not a time of the grid (dt={p.dt})")
-    ax = np.asarray(rec["strain_axis"])
-    ipk = int(np.argmax(ax))
-    result: dict[str, Any] = {
-        "peak_strain_axis": float(ax[ipk]),
-        "t_peak": rec["times"][ipk],
-        "residual_strain_axis": float(ax[-1]),
-        "residual_strain_perp": float(rec["strain_perp"][-1]),
-        "vm_max": m.value,
-        "vm_max_rho": m.rho,
-        "vm_max_theta": m.theta,
-        "vm_max_theta_deg": math.degrees(m.theta),
-        "vm_time": t_map,
-        **rec,
-        "params": asdict(p),
-        "num_dofs": sim.num_dofs(),
-        "num_ranks": comm.size,
-        "wall_time": _time.perf_counter() - t0,
-    }
-    if folder is not None:
-        write_outputs(Path(folder), result, comm)
+    scene = stretcher_scene(p, material=material)
+    obs = StretcherObserver(p, keep_map)
+    fields: dict[str, Any] = {"von_mises_spring": lambda s: obs.vm.cell_average()}
+    for name in ("k", "eta1", "eta2"):
+        if name in scene.material.extra:
+            fields[name] = lambda s, name=name: s.parameter(name)
+    rec = runner.run(scene, [obs], out, comm, fields=fields,
+                     summarize=lambda r: summarize(p, obs, r),
+                     finish=lambda r, folder: plot_strains(folder, r.summary))
+    result = dict(rec.summary)
     if keep_map:
-        result["vm_map"] = found["map"]
+        result["vm_map"] = obs.found["map"]
     return result
 
 
-def _as_ufl(value: Any, sim: Any) -> Any:
-    from ..fields import as_field
-
-    return as_field(value).build(sim.ctx)
-
-
-def write_outputs(folder: Path, result: dict[str, Any], comm: MPI.Comm = MPI.COMM_WORLD,
-                  stem: str = "stretcher") -> None:
-    """JSON, CSV of the time series and a PNG of the strains (rank 0 plots)."""
+def plot_strains(folder: Path, result: dict[str, Any], stem: str = "stretcher") -> None:
+    """``<stem>.png``: the axis strains against time (rank 0 plots)."""
     from .. import io
 
-    io.write_json(folder / f"{stem}.json", result, comm)
-    cols = ("times", "strain_axis", "strain_perp", "vm_max_series")
-    io.write_csv(folder / f"{stem}.csv", ("t", "strain_axis", "strain_perp", "vm_max_spring"),
-                 zip(*(result[c] for c in cols)), comm)
+    comm = MPI.COMM_WORLD
     if comm.rank == 0:
         import matplotlib
 
@@ -323,78 +314,6 @@ def write_outputs(folder: Path, result: dict[str, Any], comm: MPI.Comm = MPI.COM
     comm.barrier()
 
 
-# --------------------------------------------------------------------------- CLI
-
-
-def _floats(text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated numbers, got {text!r}"
-        ) from None
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``python -m dolfinx_cell stretcher`` (cli.py adds ``--out`` and ``--json``)."""
-    d = StretcherParams()
-    a = parser.add_argument
-    a("--n", type=int, default=d.n, help="exponent of σ0 cosⁿθ (even, >= 0)")
-    a("--t-load", type=float, default=d.t_load, help="loading time (s)")
-    a("--cortex", type=float, default=d.cortex, help="cortical thickness fraction in (0, 1)")
-    a("--alpha", type=float, default=d.alpha, help="profile steepness α >= 0")
-    a("--profile", default=d.profile, help="profile form: exp | linear | log")
-    a("--params", default=d.params, help="table42-0.2s | table42-2.5s | table43")
-    a("--sigma0", type=float, default=d.sigma0, help="peak surface stress (Pa)")
-    a("--radius", type=float, default=d.radius, help="cell radius (µm)")
-    a("--nucleus", type=float, default=None, help="nucleus radius as a fraction of R")
-    a("--nucleus-material", type=_floats, default=d.nucleus_material,
-      help="nucleus k,eta1,eta2 (Pa, Pa s)")
-    a("--t-end", type=float, default=d.t_end, help="total time (s)")
-    a("--dt", type=float, default=d.dt, help="time step (s)")
-    a("--h", type=float, default=d.h, help="mesh size / R")
-    a("--h-surface", type=float, default=None, help="mesh size at the surface / R")
-    a("--degree", type=int, default=d.degree, help="Lagrange degree")
-    a("--vm-time", type=float, default=None, help="time of the von Mises maximum (default t_load)")
-    a("--xdmf-times", type=_floats, default=None, help="comma-separated field output times")
-
-
-def params_from_args(args: argparse.Namespace) -> StretcherParams:
-    """The :class:`StretcherParams` of parsed CLI options (validated)."""
-    p = StretcherParams(
-        n=args.n, t_load=args.t_load, cortex=args.cortex, alpha=args.alpha, profile=args.profile,
-        params=args.params, sigma0=args.sigma0, radius=args.radius, nucleus=args.nucleus,
-        nucleus_material=tuple(args.nucleus_material), t_end=args.t_end, dt=args.dt, h=args.h,
-        h_surface=args.h_surface, degree=args.degree, vm_time=args.vm_time,
-        xdmf_times=args.xdmf_times)
-    p.validate()
-    return p
-
-
-def main(args: argparse.Namespace) -> dict[str, Any]:
-    """Run the scene from parsed options; return the JSON result (ValueError on bad input)."""
-    p = params_from_args(args)
-    return run_stretcher(p, MPI.COMM_WORLD, folder=getattr(args, "out", None))
-
-
-def _standalone() -> None:  # python -m dolfinx_cell.scenes.stretcher
-    import json
-    import sys
-
-    parser = argparse.ArgumentParser(prog="dolfinx_cell stretcher")
-    add_arguments(parser)
-    parser.add_argument("--out", default=None, help="output folder")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON")
-    args = parser.parse_args()
-    try:
-        res = main(args)
-    except ValueError as exc:
-        if MPI.COMM_WORLD.rank == 0:
-            print(f"dolfinx_cell: error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    if MPI.COMM_WORLD.rank == 0 and args.json:
-        print(json.dumps(res))
-
-
-if __name__ == "__main__":
-    _standalone()
+#: the CLI's parameters (``python -m dolfinx_cell stretcher --help``) and its run
+Params = StretcherParams
+run = run_stretcher

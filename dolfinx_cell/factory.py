@@ -1,0 +1,78 @@
+"""Build the simulation a scene calls for: the one place that chooses the solver.
+
+A scene says what acts on the body; :func:`make_simulation` builds only the effects it
+contains:
+
+=====================================  ==================================================
+the scene has                          the simulation is
+=====================================  ==================================================
+nothing special                        :class:`~dolfinx_cell.problem.Simulation`
+                                       (quasistatic; no mass matrix, no contact)
+``density > 0``                        :class:`~dolfinx_cell.dynamics.NewmarkSimulation`
+                                       (adds the mass matrix)
+``discretization.formulation="mixed"`` :class:`~dolfinx_cell.mixed.MixedSimulation`
+                                       (Taylor–Hood u–p, elastic laws)
+obstacles, ``contact.method="lagrange"`` :class:`~dolfinx_cell.contact.ContactSimulation`
+obstacles, ``contact.method="penalty"``  :class:`~dolfinx_cell.penalty.PenaltySimulation`
+=====================================  ==================================================
+
+Combinations that no solver implements (inertia with contact, mixed elements with inertia
+or contact) are refused with a one-line ValueError before any mesh is built.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mpi4py import MPI
+
+from .scene import Scene
+
+__all__ = ["make_simulation", "simulation_class"]
+
+
+def simulation_class(scene: Scene) -> type:
+    """The simulation class for ``scene`` (see the module docstring).
+
+    Raises:
+        ValueError: the scene combines effects that no solver implements.
+    """
+    mixed = scene.discretization.formulation == "mixed"
+    inertia = scene.density > 0
+    contact = bool(scene.obstacles)
+    effects = [name for name, on in (("inertia", inertia), ("contact", contact),
+                                     ("the mixed formulation", mixed)) if on]
+    if len(effects) > 1:
+        raise ValueError(f"scene {scene.name!r}: {' with '.join(effects)} is not implemented "
+                         "(choose one)")
+    if inertia:
+        from .dynamics import NewmarkSimulation
+
+        return NewmarkSimulation
+    if mixed:
+        from .mixed import MixedSimulation
+
+        return MixedSimulation
+    if contact:
+        if scene.contact is not None and scene.contact.method == "penalty":
+            from .penalty import PenaltySimulation
+
+            return PenaltySimulation
+        from .contact import ContactSimulation
+
+        return ContactSimulation
+    from .problem import Simulation
+
+    return Simulation
+
+
+def make_simulation(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None) -> Any:
+    """Build the simulation of ``scene`` (which validates the scene before any mesh).
+
+    Args:
+        scene: the experiment description.
+        comm: MPI communicator.
+        body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh` to reuse (else built
+            from ``scene.geometry``).
+    """
+    return simulation_class(scene)(scene, comm, body)

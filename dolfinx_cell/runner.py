@@ -1,0 +1,215 @@
+"""The one time loop every scene uses: observe, record, write, report progress.
+
+:func:`run` builds the simulation of a :class:`~dolfinx_cell.scene.Scene` (through
+:func:`~dolfinx_cell.factory.make_simulation`), marches it and, after the initial state
+and after every step, asks each observer for a row of numbers. It owns what surrounds
+the numerics, so that no scene writes its own loop:
+
+* the output folder is checked for writability before the mesh is built;
+* XDMF fields (displacement, plus the scene's named fields) at the scene's output times,
+  flushed as they go (:class:`~dolfinx_cell.io.XDMFWriter`);
+* ``<scene>.csv`` (one row per observation) and ``<scene>.json`` (the summary, the
+  counters and the ``stopped`` reason), written atomically at the end, and also after a
+  failure or a validity stop, so that a crash keeps what was computed;
+* progress on stderr (rank 0) with ``Outputs.progress`` or ``DOLFINX_CELL_PROGRESS=1``.
+
+An observer is a callable ``observer(sim) -> dict`` of scalars read through the
+simulation's public queries. Two optional methods: ``start(sim)`` is called once, after
+the simulation is built and before the first solve; ``stop(row) -> str | None``, asked
+after each row is recorded (and its fields written), ends the run early as a complete
+record when it returns a reason (e.g. an inverted cell): the files are then written as
+for a normal end and the record's ``stopped`` holds the reason.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time as _time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from . import PROGRESS_ENV
+from .errors import ValidityStop
+
+__all__ = ["Observer", "Record", "run"]
+
+#: observer(sim) -> row of scalars (optional methods ``start(sim)`` and ``stop(row)``)
+Observer = Callable[[Any], Mapping[str, Any]]
+#: name -> callable(sim) returning a Function or a UFL scalar expression to write as XDMF
+FieldMap = Mapping[str, Callable[[Any], Any]]
+
+
+@dataclass
+class Record:
+    """What one run produced (identical on every rank)."""
+
+    scene: str  # the scene's name (stem of its output files)
+    rows: list[dict[str, Any]] = field(default_factory=list)  # one per observation
+    stopped: str | None = None  # why the run ended early (None: it reached t_end)
+    wall_time: float = 0.0  # seconds from the start of the run to its last observation
+    simulation: Any = None  # the simulation, at its final state
+    summary: dict[str, Any] = field(default_factory=dict)  # what <scene>.json holds
+
+    def column(self, key: str) -> np.ndarray:
+        """The values of ``key`` over the rows, as an array."""
+        return np.array([r[key] for r in self.rows])
+
+    def columns(self) -> dict[str, list[Any]]:
+        """Every column by name, as lists (for JSON)."""
+        keys = list(self.rows[0]) if self.rows else []
+        return {k: [r[k] for r in self.rows] for k in keys}
+
+
+def _due(t: float, times: Sequence[float] | None, written: set[float], tol: float) -> bool:
+    """Whether ``t`` is an output time not yet written (None: every new time)."""
+    if times is None:
+        return t not in written
+    for t_out in times:
+        if abs(t - t_out) <= tol and t_out not in written:
+            written.add(t_out)
+            return True
+    return False
+
+
+class _Progress:
+    """Rank-0 progress lines on stderr, about twenty per run."""
+
+    def __init__(self, sim: Any, on: bool):
+        self.on = on and sim.comm.rank == 0
+        self.name = sim.scene.name
+        grid = sim.scene.time
+        self.total = 0 if grid is None else len(grid.instants(sim.histories())) - 1
+        self.every = max(1, self.total // 20)
+        self.count = -1
+        self.t0 = _time.perf_counter()
+
+    def __call__(self, t: float) -> None:
+        self.count += 1
+        if self.on and self.count and (self.count % self.every == 0 or self.count == self.total):
+            print(f"[{self.name}] step {self.count}/{self.total} t={t:.4g} "
+                  f"({_time.perf_counter() - self.t0:.1f} s)", file=sys.stderr, flush=True)
+
+
+def run(
+    scene: Any,
+    observers: Sequence[Observer] = (),
+    out: str | os.PathLike | None = None,
+    comm: MPI.Comm = MPI.COMM_WORLD,
+    *,
+    fields: FieldMap | None = None,
+    summarize: Callable[[Record], dict[str, Any]] | None = None,
+    finish: Callable[[Record, Path], None] | None = None,
+    body: Any = None,
+    simulation: Any = None,
+) -> Record:
+    """Run ``scene`` and return its :class:`Record`.
+
+    Args:
+        scene: the experiment (validated when it was built).
+        observers: callables ``obs(sim) -> dict`` whose rows are merged, ``t`` first.
+        out: output folder (None: write nothing); checked before anything is built.
+        comm: MPI communicator.
+        fields: extra XDMF fields by name (the displacement is always written).
+        summarize: builds the summary (``Record.summary``, written as ``<scene>.json``)
+            from the record; default: the columns. ``counters`` and ``stopped`` are added.
+        finish: writes further files (figures) from the record into ``out``; also called
+            after a failure, with what was recorded.
+        body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh` to reuse.
+        simulation: an already built simulation of ``scene`` to march instead.
+
+    Raises:
+        Whatever the solve raised (a :class:`~dolfinx_cell.errors.SolverError`, an
+        interrupt), after the files of what was computed have been written with
+        ``stopped`` set. A :class:`ValidityStop` is not raised: the record says it.
+    """
+    from . import io
+    from .factory import make_simulation
+
+    folder = io.check_writable(out, comm) if out is not None else None
+    t_start = _time.perf_counter()
+    sim = simulation if simulation is not None else make_simulation(scene, comm, body)
+    rec = Record(scene.name, simulation=sim)
+    for obs in observers:
+        start = getattr(obs, "start", None)
+        if start is not None:
+            start(sim)
+    outputs = scene.outputs
+    xw = None
+    if folder is not None and outputs.xdmf:
+        xw = io.XDMFWriter(folder / f"{scene.name}.xdmf", sim.mesh)
+    dt = scene.time.dt if scene.time is not None else 1.0
+    tol = 1e-9 * dt
+    times = None if outputs.xdmf_times is None else sorted(set(outputs.xdmf_times))
+    written: set[float] = set()
+    progress = _Progress(sim, outputs.progress or os.environ.get(PROGRESS_ENV) == "1")
+
+    def callback(s: Any) -> None:
+        row: dict[str, Any] = {"t": float(s.t)}
+        for obs in observers:
+            row.update(obs(s))
+        rec.rows.append(row)
+        if xw is not None and _due(float(s.t), times, written, tol):
+            if times is None:
+                written.add(float(s.t))
+            xw.write(s.t, s.u, extra={k: f(s) for k, f in (fields or {}).items()})
+        progress(s.t)
+        for obs in observers:
+            stop = getattr(obs, "stop", None)
+            why = stop(row) if stop is not None else None
+            if why is not None:
+                raise ValidityStop(why)
+
+    def write(complete: bool) -> None:
+        rec.wall_time = comm.allreduce(_time.perf_counter() - t_start, op=MPI.MAX)
+        if xw is not None:
+            if complete:
+                xw.close()
+            else:
+                xw.abandon()
+        summary: dict[str, Any] = {}
+        if summarize is not None:
+            try:
+                summary = dict(summarize(rec))
+            except Exception:
+                if complete:
+                    raise
+                summary = rec.columns()  # a failed run: what was recorded, as it is
+        else:
+            summary = rec.columns()
+        summary.setdefault("counters", sim.counters.as_dict())
+        summary["stopped"] = rec.stopped
+        rec.summary = summary
+        if folder is None:
+            return
+        io.write_json(folder / f"{scene.name}.json", summary, comm)
+        if rec.rows:
+            keys = [k for k, v in rec.rows[0].items() if _is_scalar(v)]
+            io.write_csv(folder / f"{scene.name}.csv", keys,
+                         [[r[k] for k in keys] for r in rec.rows], comm)
+        if finish is not None:
+            finish(rec, folder)
+
+    try:
+        sim.run(callback)
+    except ValidityStop as stop:
+        rec.stopped = str(stop)
+        write(complete=True)
+        return rec
+    except BaseException as exc:
+        rec.stopped = f"failed at t={float(sim.t):.6g}: {' '.join(str(exc).split())}"
+        write(complete=False)
+        raise
+    write(complete=True)
+    return rec
+
+
+def _is_scalar(v: Any) -> bool:
+    return isinstance(v, (bool, int, float, np.integer, np.floating)) or v is None or (
+        isinstance(v, str))
+
