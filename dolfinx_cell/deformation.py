@@ -30,9 +30,10 @@ __all__ = ["Deformation", "StrainWatch", "ValidityStop", "inversion"]
 class Deformation:
     """Strain magnitude and Jacobian of the current displacement at the quadrature points.
 
-    ``max |ε_i|`` over the principal strains: the in-plane pair (m ± ρ of the rr-zz-rz
-    block) and the hoop strain u_r / r. J = det(I + ∇u) of the axisymmetric deformation
-    gradient, (in-plane determinant)·(1 + u_r/r); J ≤ 0 means the deformed mesh folded.
+    ``max |ε_i|`` over the principal strains of the scene's strain measure
+    (``sim.kin.strain``): the in-plane pair (m ± ρ of the rr-zz-rz block) and the hoop
+    strain. J = det F of its deformation gradient (``sim.kin.deformation_gradient``),
+    (in-plane determinant)·F_θθ; J ≤ 0 means the deformed mesh folded.
     The expression is compiled once; :meth:`evaluate` reads the live ``sim.u``.
 
     Args:
@@ -41,12 +42,11 @@ class Deformation:
     """
 
     def __init__(self, sim: Any, degree: int = 4):
-        u, x = sim.u, ufl.SpatialCoordinate(sim.mesh)
-        g = ufl.grad(u)
-        hoop = u[0] / x[0]
-        m, d, c = 0.5 * (g[0, 0] + g[1, 1]), 0.5 * (g[0, 0] - g[1, 1]), 0.5 * (g[0, 1] + g[1, 0])
-        e_max = ufl.max_value(abs(m) + ufl.sqrt(d * d + c * c), abs(hoop))
-        J = ((1 + g[0, 0]) * (1 + g[1, 1]) - g[0, 1] * g[1, 0]) * (1 + hoop)
+        # the strain measure and F come from the scene's kinematics (sim.kin)
+        e, F = sim.kin.strain(sim.u), sim.kin.deformation_gradient(sim.u)
+        m, d, c = 0.5 * (e[0, 0] + e[1, 1]), 0.5 * (e[0, 0] - e[1, 1]), e[0, 1]
+        e_max = ufl.max_value(abs(m) + ufl.sqrt(d * d + c * c), abs(e[2, 2]))
+        J = (F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]) * F[2, 2]
         self.mesh, self.comm = sim.mesh, sim.comm
         self._expr = compat.compile_expression(ufl.as_vector([e_max, J]),
                                                compat.quadrature_points(sim.mesh, degree))

@@ -40,6 +40,9 @@ class Kinematics(Protocol):
     def weight(self) -> Any:
         """Volume/area weight of the integrals (2πr for axisymmetry)."""
 
+    def deformation_gradient(self, u: Any) -> Any:
+        """F = I + ∇u (3x3 UFL tensor, F_θθ = 1 + u_r/r), for measures of the deformation."""
+
     def to_vector(self, t: Any) -> Any:
         """Symmetric 3x3 tensor -> 4-vector (rr, zz, θθ, rz)."""
 
@@ -65,6 +68,11 @@ class AxisymmetricSmallStrain:
         return ufl.as_tensor(
             [[g[0, 0], e_rz, 0.0], [e_rz, g[1, 1], 0.0], [0.0, 0.0, u[0] / self.x[0]]]
         )
+
+    def deformation_gradient(self, u: Any) -> Any:
+        g = ufl.grad(u)
+        return ufl.as_tensor([[1.0 + g[0, 0], g[0, 1], 0.0], [g[1, 0], 1.0 + g[1, 1], 0.0],
+                              [0.0, 0.0, 1.0 + u[0] / self.x[0]]])
 
     @staticmethod
     def to_vector(t: Any) -> Any:

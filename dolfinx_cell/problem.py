@@ -30,9 +30,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import meshes
-
-from . import compat
+from . import compat, meshes
 from .fields import FieldContext, TimeFunction, as_field
 from .history import MaxwellHistory
 from .kinematics import Kinematics, elastic_stress, make_kinematics
@@ -55,7 +53,8 @@ class Simulation:
     Args:
         scene: the experiment description (validated here, before any mesh is built).
         comm: MPI communicator.
-        body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh` to reuse (else built from the scene).
+        body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh` to reuse (else built from
+            the scene).
     """
 
     #: Subclasses that enforce contact (:mod:`dolfinx_cell.contact`) set this to True.

@@ -60,7 +60,7 @@ class Record:
         """The values of ``key`` over the rows, as an array."""
         return np.array([r[key] for r in self.rows])
 
-    def columns(self) -> dict[str, list[Any]]:
+    def columns(self) -> dict[str, Any]:
         """Every column by name, as lists (for JSON)."""
         keys = list(self.rows[0]) if self.rows else []
         return {k: [r[k] for r in self.rows] for k in keys}
@@ -172,16 +172,12 @@ def run(
                 xw.close()
             else:
                 xw.abandon()
-        summary: dict[str, Any] = {}
-        if summarize is not None:
-            try:
-                summary = dict(summarize(rec))
-            except Exception:
-                if complete:
-                    raise
-                summary = rec.columns()  # a failed run: what was recorded, as it is
-        else:
-            summary = rec.columns()
+        try:
+            summary = dict(summarize(rec)) if summarize is not None else rec.columns()
+        except Exception:
+            if complete:
+                raise
+            summary = rec.columns()  # a failed run: what was recorded, as it is
         summary.setdefault("counters", sim.counters.as_dict())
         summary["stopped"] = rec.stopped
         rec.summary = summary

@@ -17,12 +17,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from .meshes import MeshSpec
-
 from .fields import TimeFunction
 from .kinematics import KINEMATICS
 from .loads import NormalTraction, Symmetry
 from .materials import GeneralizedMaxwell
+from .meshes import MeshSpec
 
 __all__ = ["ContactSettings", "Discretization", "Geometry", "Outputs", "Scene", "TimeGrid"]
 
@@ -165,7 +164,8 @@ class ContactSettings:
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
         if self.method not in CONTACT_METHODS:
-            raise ValueError(f"contact method must be one of {CONTACT_METHODS}, got {self.method!r}")
+            raise ValueError(f"contact method must be one of {CONTACT_METHODS}, got "
+                             f"method={self.method!r}")
         if not self.boundaries:
             raise ValueError("contact boundaries must name at least one boundary, got ()")
         k = self.penalty_stiffness

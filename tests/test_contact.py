@@ -37,7 +37,8 @@ def inclined(method: str, penalty: float = 0.0, comm=MPI.COMM_WORLD):
                elastic(E, NU), loads=(NormalTraction(("top", "right"), -P),),
                constraints=(Symmetry("axis", 0),),
                obstacles=(Plane((0.0, 0.0), (-math.sin(BETA), math.cos(BETA))),),
-               contact=ContactSettings(method=method, boundaries=("bottom",), penalty_stiffness=penalty),
+               contact=ContactSettings(method=method, boundaries=("bottom",),
+                                       penalty_stiffness=penalty),
                discretization=Discretization(degree=2))
     sim = make_simulation(sc, comm, body)
     sim.run()
@@ -82,7 +83,8 @@ def hertz(h_surface: float, method="lagrange", penalty=0.0, delta=2.5e-3, order=
     sc = Scene("hertz", Geometry("quarter_disk", {"radius": R}, spec), elastic(E, NU),
                constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
                obstacles=(Plane((0.0, R - delta), (0.0, -1.0)),),
-               contact=ContactSettings(method=method, boundaries=("surface",), penalty_stiffness=penalty),
+               contact=ContactSettings(method=method, boundaries=("surface",),
+                                       penalty_stiffness=penalty),
                discretization=Discretization(degree=1))
     sim = make_simulation(sc)
     sim.run()

@@ -8,9 +8,9 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from dolfinx_cell.dynamics import NewmarkSimulation
+from dolfinx_cell.factory import make_simulation
 from dolfinx_cell.kinematics import elastic_stress
 from dolfinx_cell.materials import elastic
-from dolfinx_cell.factory import make_simulation
 from dolfinx_cell.scenes.block import BlockParams, block_scene, run_block
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from dolfinx_cell.meshes import MeshSpec
 from mpi4py import MPI
 from scipy.integrate import quad, solve_ivp
 
@@ -26,7 +27,6 @@ from dolfinx_cell.materials import Branch, GeneralizedMaxwell, prony, sls, thesi
 from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scene import Discretization, Geometry, Scene, TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, run_block
-from dolfinx_cell.meshes import MeshSpec
 
 MU0, MU1, ETA1, S0 = 0.1, 0.2, 2.0, 0.01
 TAU_C = ETA1 * (MU0 + MU1) / (MU0 * MU1)

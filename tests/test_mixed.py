@@ -6,8 +6,8 @@ import pytest
 from mpi4py import MPI
 
 from dolfinx_cell import meshes
-from dolfinx_cell.materials import sls
 from dolfinx_cell.factory import make_simulation
+from dolfinx_cell.materials import sls
 from dolfinx_cell.mixed import MixedSimulation
 from dolfinx_cell.observables import AxisStrains
 from dolfinx_cell.problem import Simulation

@@ -21,7 +21,6 @@ from dolfinx_cell.scenes.pipette import (
     PipetteParams,
     ValidityStop,
     _inversion,
-    contact_settings,
     pipette_scene,
     run_pipette,
 )

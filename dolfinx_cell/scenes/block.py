@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
+from .. import runner
 from ..analytic.creep import (
     PronyParameters,
     creep_compliance,
@@ -41,10 +42,9 @@ from ..analytic.creep import (
 )
 from ..fields import TimeFunction, as_field, load_step, step
 from ..loads import NormalTraction, Symmetry
-from ..meshes import MeshSpec
 from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
+from ..meshes import MeshSpec
 from ..params import choice
-from .. import runner
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
 from ..validation import check_nu

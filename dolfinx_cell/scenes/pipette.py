@@ -33,18 +33,25 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from ..meshes import MeshSpec
-
 from .. import runner
 from ..deformation import Deformation, StrainWatch, inversion
 from ..errors import ValidityStop
 from ..fields import Constant, Scaled, TimeFunction, ramp
 from ..loads import NormalTraction, Symmetry
 from ..materials import kelvin_voigt
+from ..meshes import MeshSpec
 from ..obstacles import Cone
-from ..runner import Record
 from ..params import choice
-from ..scene import CONTACT_METHODS, ContactSettings, Discretization, Geometry, Outputs, Scene, TimeGrid
+from ..runner import Record
+from ..scene import (
+    CONTACT_METHODS,
+    ContactSettings,
+    Discretization,
+    Geometry,
+    Outputs,
+    Scene,
+    TimeGrid,
+)
 from ..validation import check_nu
 from .pipette_output import ShapeAlbum, deformed_triangles
 

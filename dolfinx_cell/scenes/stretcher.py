@@ -32,12 +32,11 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from ..meshes import MeshSpec
-
 from .. import runner
 from ..fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, step
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import GeneralizedMaxwell, fluid3
+from ..meshes import MeshSpec
 from ..observables import AxisStrains, SpringVonMises
 from ..params import choice
 from ..runner import Record
@@ -83,13 +82,14 @@ class StretcherParams:
     sigma0: float = 7.5  # peak normal stress on the laser axis (Pa), > 0
     radius: float = 13.75  # cell radius (µm)
     nucleus: float | None = None  # nucleus radius as a fraction of R (None: no nucleus)
-    nucleus_material: tuple[float, float, float] = (600.0, 1.0e5, 75.0)  # nucleus k, η1, η2 (Pa, Pa·s)
+    nucleus_material: tuple[float, float, float] = (600.0, 1.0e5, 75.0)  # nucleus k, η1, η2
     nu: float = 0.49  # Poisson ratio of every region
     t_end: float = 6.0  # total simulated time (s)
     dt: float = 0.05  # time step (s)
     h: float = 0.2  # interior mesh size / R
     h_surface: float | None = None  # mesh size at the surface / R (None: h)
     degree: int = 2  # Lagrange degree of the displacement
+    quadrature_degree: int | None = None  # degree of dx and of the history fields (None: 2p)
     vm_time: float | None = None  # time of the von Mises map and maximum (None: t_load)
     xdmf_times: tuple[float, ...] | None = None  # field output times (None: 0, vm_time, t_end)
 
@@ -199,7 +199,7 @@ def stretcher_scene(p: StretcherParams = StretcherParams(), outputs: Outputs | N
                               history=step(0.0, p.t_load), label="σ0 cosⁿθ"),),
         constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
         time=TimeGrid(p.t_end, p.dt),
-        discretization=Discretization(degree=p.degree),
+        discretization=Discretization(degree=p.degree, quadrature_degree=p.quadrature_degree),
         outputs=outputs,
         units="physical",
     )
