@@ -11,7 +11,9 @@ The viscoelastic sphere: a homogeneous SLS sphere under σ0 cos²θ applied as a
 every part shares ν, its exact response is Lur'e's elastic solution at E = 1 times the
 1D creep compliance J(t), so the error is again measured against a closed form.
 
-    PYTHONPATH=. python3 benchmarks/bench_time_cost.py      # DOLFINX_CELL_QUICK=1: fewer runs
+    PYTHONPATH=. python3 benchmarks/bench_time_cost.py
+
+``DOLFINX_CELL_QUICK=1`` or ``CI=true`` (:func:`dolfinx_cell.demo_support.quick`): fewer runs.
 
 What a regular step does beyond the bare pair: set the load constants, a cached
 ``prepare`` (no sampling, no allreduce for a constant law and an unchanged Δt), one
@@ -31,8 +33,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from dolfinx_cell.meshes import MeshSpec
 from mpi4py import MPI
 
+from dolfinx_cell import demo_support
 from dolfinx_cell.analytic.creep import sls_creep
 from dolfinx_cell.fields import step
 from dolfinx_cell.io import save_figure
@@ -42,7 +46,6 @@ from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scene import Discretization, Geometry, Scene, TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, block_scene, exact_strain
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains
-from dolfinx_cell.meshes import MeshSpec
 
 COMM = MPI.COMM_WORLD
 MU0, MU1, ETA1, NU = 0.1, 0.2, 2.0, 0.49
@@ -132,7 +135,7 @@ def sphere_case(dt: float, h: float, degree: int = 2) -> dict:
 
 
 def main() -> None:
-    quick = os.environ.get("DOLFINX_CELL_QUICK") == "1" or os.environ.get("CI") == "true"
+    quick = demo_support.quick()
     out = Path(os.environ.get("DOLFINX_CELL_OUT", "."))
     dts = [2.0, 1.0, 0.5] if quick else [4.0, 2.0, 1.0, 0.5, 0.25, 0.125]
     cases = [("block", dt, 0.5) for dt in dts] + [("block", 0.5, h) for h in (0.25, 0.1)]

@@ -12,36 +12,28 @@
 # P1 locks at ν = 0.49: its error stays in the percent range down to small h. P2 and P3
 # do not lock on these meshes; P3 reaches 1e-6 at a few thousand dofs.
 #
-# `DOLFINX_CELL_QUICK=1` uses a shorter sweep; outputs (CSV and PNG) go to
+# `DOLFINX_CELL_QUICK=1` or `CI=true` uses a shorter sweep; outputs (CSV and PNG) go to
 # `results/demo_accuracy_cost/` or `$DOLFINX_CELL_OUT/demo_accuracy_cost/`.
 
 # +
-import os
 import time
-from pathlib import Path
 
 from mpi4py import MPI
 
 from dolfinx_cell import meshes
-from dolfinx_cell.io import check_writable, save_figure, write_csv
+from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.io import save_figure, write_csv
 from dolfinx_cell.scenes.sphere import SphereParams, run_sphere, sphere_scene
 
 comm = MPI.COMM_WORLD
-quick = os.environ.get("DOLFINX_CELL_QUICK", "") not in ("", "0")
-out = Path(os.environ.get("DOLFINX_CELL_OUT", "results")) / "demo_accuracy_cost"
-check_writable(out, comm)
+out = out_dir("demo_accuracy_cost", comm)
 NU = 0.49
 LOADS = (2, 24)
-if quick:
+if quick():
     sweep = {1: [0.2], 2: [0.4], 3: [0.5]}
 else:
     sweep = {1: [0.4, 0.2, 0.1, 0.05, 0.025], 2: [0.5, 0.4, 0.25, 0.2, 0.1],
              3: [0.5, 0.4, 0.25, 0.125]}
-
-
-def say(*args):
-    if comm.rank == 0:
-        print(*args, flush=True)
 # -
 
 # ## Warm-up: compile every form once

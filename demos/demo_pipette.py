@@ -19,27 +19,24 @@
 # Run it with `python3 demos/demo_pipette.py` (from any folder) or under `mpirun -n 2`.
 # Outputs: `$DOLFINX_CELL_OUT/demo_pipette/` (default `results/`): `tables.md`,
 # `tables.json` and, in `run_dp75/`, the files of one full run (CSV/JSON series, XDMF of
-# the displacement, PNG of the deformed shapes). `DOLFINX_CELL_QUICK=1`: coarse mesh, long
-# steps and fewer sweeps (seconds instead of a minute).
+# the displacement, PNG of the deformed shapes). `DOLFINX_CELL_QUICK=1` or `CI=true`: coarse
+# mesh, long steps and fewer sweeps (seconds instead of a minute).
 
 # +
 from __future__ import annotations
 
 import json
-import os
 import time
 from dataclasses import replace
-from pathlib import Path
 
 from mpi4py import MPI
 
-from dolfinx_cell.io import check_writable
+from dolfinx_cell import demo_support
 from dolfinx_cell.scenes.pipette import PipetteParams, ValidityStop, run_pipette
 
 comm = MPI.COMM_WORLD
-quick = os.environ.get("DOLFINX_CELL_QUICK", "") not in ("", "0")
-out = Path(os.environ.get("DOLFINX_CELL_OUT", "results")) / "demo_pipette"
-check_writable(out, comm)
+quick = demo_support.quick()
+out = demo_support.out_dir("demo_pipette", comm)
 base = PipetteParams(dt=2.0, h=0.3, h_surface=0.15) if quick else PipetteParams()
 t0 = time.perf_counter()
 # -

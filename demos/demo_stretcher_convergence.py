@@ -8,15 +8,15 @@
 # The thesis reports no such study. The finest setting of each study serves as the
 # reference, so the change of the next-finest row estimates its error (for a sequence
 # converging with order ≥ 1, the error of row i is at most about its change against the
-# reference). The full run takes several minutes; `DOLFINX_CELL_QUICK=1` keeps only two
-# coarse levels per study. Prints tables; writes
+# reference). The full run takes several minutes; `DOLFINX_CELL_QUICK=1` or `CI=true` keeps
+# only two coarse levels per study. Prints tables; writes
 # `$DOLFINX_CELL_OUT/stretcher_convergence/summary.json` (default `results/`).
 # Runs as `python3 demos/demo_stretcher_convergence.py` from any folder, or under `mpirun -n 2`.
 
 # +
-from stretcher_common import QUICK, out_dir, say, summary
-
+from dolfinx_cell.demo_support import out_dir, quick, say
 from dolfinx_cell.scenes.stretcher import StretcherParams, run_stretcher
+from dolfinx_cell.scenes.stretcher_study import summary
 
 folder = out_dir("stretcher_convergence")
 # -
@@ -33,7 +33,7 @@ CASES = {
     "fig49a": dict(params="table42-2.5s", t_load=2.5, n=24, cortex=0.2),
     "fig49b": dict(params="table42-2.5s", t_load=2.5, n=4, cortex=0.15),
 }
-if QUICK:
+if quick():
     HS, H_FIX, DTS, DT_FIX = (0.3, 0.15), 0.3, (0.1, 0.05), 0.1
 else:
     HS, H_FIX, DTS, DT_FIX = (0.2, 0.1, 0.05, 0.025), 0.1, (0.04, 0.02, 0.01, 0.005), 0.01

@@ -14,11 +14,17 @@
 # Run it with `python3 demos/demo_stretcher_fig43.py` (from any folder) or under
 # `mpirun -n 2`. Outputs go to `results/stretcher_fig43/` (or
 # `$DOLFINX_CELL_OUT/stretcher_fig43/`): `fig43.png` and `summary.json`.
-# `DOLFINX_CELL_QUICK=1` uses a coarse mesh (h = 0.3 R) and Δt = 0.1 s instead of
-# h = 0.1 R and Δt = 0.01 s.
+# `DOLFINX_CELL_QUICK=1` or `CI=true` uses a coarse mesh (h = 0.3 R) and Δt = 0.1 s
+# instead of h = 0.1 R and Δt = 0.01 s.
 
 # +
-from stretcher_common import base_params, out_dir, plot_sweep_with_profiles, summary, sweep
+from dolfinx_cell.demo_support import out_dir
+from dolfinx_cell.scenes.stretcher_study import (
+    base_params,
+    plot_sweep_with_profiles,
+    summary,
+    sweep,
+)
 
 folder = out_dir("stretcher_fig43")
 ALPHAS = (0.0, 1.0, 2.5, 5.0, 10.0)

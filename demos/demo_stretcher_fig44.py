@@ -9,10 +9,17 @@
 #
 # Run it with `python3 demos/demo_stretcher_fig44.py` (from any folder) or under
 # `mpirun -n 2`. Outputs: `$DOLFINX_CELL_OUT/stretcher_fig44/` (default `results/`),
-# `fig44.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` for a coarse, fast run.
+# `fig44.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` or `CI=true` for a coarse, fast
+# run.
 
 # +
-from stretcher_common import base_params, out_dir, plot_sweep_with_profiles, summary, sweep
+from dolfinx_cell.demo_support import out_dir
+from dolfinx_cell.scenes.stretcher_study import (
+    base_params,
+    plot_sweep_with_profiles,
+    summary,
+    sweep,
+)
 
 folder = out_dir("stretcher_fig44")
 FORMS = ("exp", "linear", "log")

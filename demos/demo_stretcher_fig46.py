@@ -13,10 +13,12 @@
 #
 # Run it with `python3 demos/demo_stretcher_fig46.py` (from any folder) or under
 # `mpirun -n 2`. Outputs: `$DOLFINX_CELL_OUT/stretcher_fig46/` (default `results/`),
-# `fig46.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` for a coarse, fast run.
+# `fig46.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` or `CI=true` for a coarse, fast
+# run.
 
 # +
-from stretcher_common import base_params, out_dir, plot_curves, say, summary, sweep
+from dolfinx_cell.demo_support import out_dir, say
+from dolfinx_cell.scenes.stretcher_study import base_params, plot_curves, summary, sweep
 
 folder = out_dir("stretcher_fig46")
 CASES = (("table42-0.2s", 0.2), ("table43", 0.2), ("table42-2.5s", 2.5), ("table43", 2.5))

@@ -9,18 +9,20 @@
 #
 # Run it with `python3 demos/demo_stretcher_fig47.py` (from any folder) or under
 # `mpirun -n 2`. Outputs: `$DOLFINX_CELL_OUT/stretcher_fig47/` (default `results/`),
-# `fig47.png` and `summary.json`. `DOLFINX_CELL_QUICK=1` uses P2 on a uniform h = 0.3 mesh.
+# `fig47.png` and `summary.json`. `DOLFINX_CELL_QUICK=1` or `CI=true` uses P2 on a uniform
+# h = 0.3 mesh.
 # `demos/demo_sphere.py` does the same sweep with the sphere scene's own defaults.
 
 # +
 from dataclasses import replace
 
 from mpi4py import MPI
-from stretcher_common import QUICK, out_dir, plot_curves, say, summary
 
-from dolfinx_cell.problem import Simulation
+from dolfinx_cell.demo_support import out_dir, quick, say
 from dolfinx_cell.observables import AxisStrains
+from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
+from dolfinx_cell.scenes.stretcher_study import plot_curves, summary
 
 folder = out_dir("stretcher_fig47")
 NS = tuple(range(2, 25, 2))
@@ -37,7 +39,7 @@ THESIS_45 = {2: (0.0246, -0.0117, 0.0244, -0.0117), 4: (0.0247, -0.0087, 0.0245,
 # on coarse meshes.
 
 # +
-base = SphereParams(h=0.3, h_surface=None, degree=2) if QUICK else \
+base = SphereParams(h=0.3, h_surface=None, degree=2) if quick() else \
     SphereParams(h=0.1, h_surface=0.025, degree=3)
 # -
 

@@ -8,11 +8,12 @@
 #
 # Run it with `python3 demos/demo_stretcher_fig48.py` (from any folder) or under
 # `mpirun -n 2`. Outputs: `$DOLFINX_CELL_OUT/stretcher_fig48/` (default `results/`),
-# `fig48_cortex.png`, `fig48_n.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` for a
-# coarse, fast run.
+# `fig48_cortex.png`, `fig48_n.png` and `summary.json`; `DOLFINX_CELL_QUICK=1` or
+# `CI=true` for a coarse, fast run.
 
 # +
-from stretcher_common import base_params, out_dir, plot_curves, say, summary, sweep
+from dolfinx_cell.demo_support import out_dir, say
+from dolfinx_cell.scenes.stretcher_study import base_params, plot_curves, summary, sweep
 
 folder = out_dir("stretcher_fig48")
 CORTEX = (0.10, 0.15, 0.20, 0.25)

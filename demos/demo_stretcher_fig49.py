@@ -17,12 +17,12 @@
 # `summary.json`, and per case a folder `a_n24_cortex20/`, `b_n4_cortex15/` with `fig49.png`
 # and the run's own files (`stretcher.json/.csv/.png` and `stretcher.xdmf` with the
 # displacement, the spring von Mises stress and k, η1, η2 — open it in ParaView).
-# `DOLFINX_CELL_QUICK=1` for a coarse, fast run.
+# `DOLFINX_CELL_QUICK=1` or `CI=true` for a coarse, fast run.
 
 # +
-from stretcher_common import base_params, out_dir, plot_vm_map, say, summary
-
+from dolfinx_cell.demo_support import out_dir, say
 from dolfinx_cell.scenes.stretcher import run_stretcher
+from dolfinx_cell.scenes.stretcher_study import base_params, plot_vm_map, summary
 
 CASES = (("a_n24_cortex20", 24, 0.20), ("b_n4_cortex15", 4, 0.15))
 # -

@@ -1,33 +1,46 @@
 """Command line: ``python -m dolfinx_cell <scene> [options]``.
 
 Each scene lives in a module ``dolfinx_cell/scenes/<scene>.py`` that provides ``Params``
-(its frozen parameter dataclass), ``run(params, out) -> dict`` and, where an option is
-not ``--field-name``, ``FLAGS`` (field -> option); the module is imported only when its
-scene is asked for. The scene's options are generated from ``Params``
-(:mod:`dolfinx_cell.params`): a new parameter is one dataclass field. Adding a scene is
-one line in :data:`SCENES`.
+(its frozen parameter dataclass), ``run(params, out) -> dict``, ``REPORT`` (the key
+results for a person, see :mod:`dolfinx_cell.report`) and, where needed, ``SERIES`` (the
+time-series entries of its result) and ``FLAGS`` (field -> option, where an option is
+not ``--field-name``). The module is imported only when its scene is asked for. The
+scene's options are generated from ``Params`` (:mod:`dolfinx_cell.params`): a new
+parameter is one dataclass field. Adding a scene is one line in :data:`SCENES`.
 
-Options every scene gets: ``--out DIR`` (write files there; without it nothing is
-written) and ``--json`` (print the result as one JSON object on stdout, rank 0 only).
-Bad input is reported as one line ``dolfinx_cell: error: <message>`` on stderr with
-exit status 2, before anything is solved. A solve that fails is one line
-``dolfinx_cell: run failed: <message>`` with status 1; a run that stopped because its
-model left its range (:class:`~dolfinx_cell.errors.ValidityStop`) is one line
-``dolfinx_cell: <reason>`` with status 1 (its files are complete up to the stop).
+Options every scene gets: ``--out DIR`` (write the run's files there, see
+:mod:`dolfinx_cell.runfiles`), ``--json`` (the summary as one JSON object on stdout;
+time series only with ``--series``), ``--progress`` and ``--verbose`` (compiler output
+and library logging, otherwise kept at warning level). Negative numbers work with or
+without ``=`` (``--sigma0 -1``, ``--sigma0=-1``).
+
+Exit status and the one line on stderr (rank 0 only, never a traceback):
+
+====  ==============================================  =====================================
+ 0    the run finished                                (a warning line if the model left
+                                                      its range of validity)
+ 1    a solve failed                                  ``dolfinx_cell: run failed: ...``
+ 1    the run stopped: its model left its range        ``dolfinx_cell: stopped: ...`` (files
+                                                      complete up to the stop)
+ 2    bad input, before anything was solved           ``dolfinx_cell: error: ...``
+130   interrupted by SIGINT (Ctrl-C)                  ``dolfinx_cell: interrupted: ...``
+143   interrupted by SIGTERM (Ctrl-C under mpirun)    ``dolfinx_cell: interrupted: ...``
+141   stdout closed early (``| head``)                nothing
+====  ==============================================  =====================================
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from . import PROGRESS_ENV
-from .errors import SolverError, ValidityStop
+from .errors import Interrupted, SolverError, ValidityStop
 from .params import add_params_arguments, params_from_namespace
 
 __all__ = ["SCENES", "UsageError", "main", "parse_params", "run"]
@@ -41,6 +54,7 @@ SCENES: dict[str, tuple[str, str]] = {
     "stretcher": ("dolfinx_cell.scenes.stretcher", "optical stretcher, fibroblasts (ch. 4)"),
     "pipette": ("dolfinx_cell.scenes.pipette", "tapered micropipette, neutrophil (ch. 5)"),
 }
+GENERAL = ("--out", "--json", "--series", "--progress", "--verbose")
 
 
 class UsageError(Exception):
@@ -58,6 +72,12 @@ def _rank() -> int:
     from mpi4py import MPI
 
     return MPI.COMM_WORLD.rank
+
+
+def _say(text: str) -> None:
+    """One line on stderr, rank 0 only."""
+    if _rank() == 0:
+        print(f"{PROG}: {' '.join(text.split())}", file=sys.stderr, flush=True)
 
 
 def _top_parser() -> _Parser:
@@ -83,21 +103,52 @@ def _load(scene: str) -> Any:
         raise
     for attr in ("Params", "run"):
         if not hasattr(mod, attr):
-            raise UsageError(f"scene '{scene}' is not available: {module} has no {attr}()")
+            raise UsageError(f"scene '{scene}' is not available: {module} has no {attr}")
     return mod
 
 
-def _scene_parser(scene: str, mod: Any) -> _Parser:
-    """The options of one scene: its Params fields, then --out, --json, --progress."""
-    p = _Parser(prog=f"{PROG} {scene}", description=SCENES[scene][1])
-    add_params_arguments(p, mod.Params, getattr(mod, "FLAGS", None))
+def _scene_parser(scene: str, mod: Any) -> tuple[_Parser, list[str]]:
+    """The options of one scene (its Params fields, then the general ones) and the
+    options that take a value."""
+    p = _Parser(prog=f"{PROG} {scene}", description=SCENES[scene][1], allow_abbrev=False)
+    valued = add_params_arguments(p, mod.Params, getattr(mod, "FLAGS", None))
     p.add_argument("--out", default=None, metavar="DIR",
-                   help=f"write {scene}.json, {scene}.csv and XDMF fields into DIR "
+                   help=f"write {scene}.json, {scene}.csv and {scene}.xdmf (fields) into DIR "
                         "(default: write nothing)")
-    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--json", action="store_true",
+                   help="print the summary as one JSON object (time series with --series)")
+    p.add_argument("--series", action="store_true", help="with --json: include time series")
     p.add_argument("--progress", action="store_true",
                    help="report the time steps on stderr (rank 0) as the run goes")
-    return p
+    p.add_argument("--verbose", action="store_true",
+                   help="show compiler output and library log messages")
+    return p, valued + ["--out"]
+
+
+def _join_values(argv: Sequence[str], valued: Sequence[str]) -> list[str]:
+    """``--opt -1`` -> ``--opt=-1``, so that a negative number reaches the field's check."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a in valued and i + 1 < len(argv) and argv[i + 1].startswith("-") \
+                and argv[i + 1] not in valued and argv[i + 1] not in GENERAL \
+                and argv[i + 1] not in ("-h", "--help"):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(a)
+            i += 1
+    return out
+
+
+def _parse(scene: str, argv: Sequence[str]) -> tuple[Any, Any, argparse.Namespace]:
+    mod = _load(scene)
+    parser, valued = _scene_parser(scene, mod)
+    args = parser.parse_args(_join_values(argv, valued))
+    if args.out is not None and not str(args.out).strip():
+        raise UsageError("--out must name a folder, got an empty name")
+    return mod, params_from_namespace(mod.Params, args), args
 
 
 def parse_params(scene: str, argv: Sequence[str]) -> Any:
@@ -106,59 +157,94 @@ def parse_params(scene: str, argv: Sequence[str]) -> Any:
     Raises:
         UsageError, ValueError: bad input, in one line.
     """
-    mod = _load(scene)
-    return params_from_namespace(mod.Params, _scene_parser(scene, mod).parse_args(list(argv)))
+    return _parse(scene, argv)[1]
+
+
+def _quiet(verbose: bool) -> None:
+    """Keep library logging (the JIT's compiler lines) at warning level; warnings as one
+    line each."""
+    import logging
+    import warnings
+
+    if verbose:
+        return
+    logging.captureWarnings(False)
+    for h in logging.getLogger().handlers:
+        h.addFilter(lambda record: record.levelno >= logging.WARNING)
+
+    def one_line(message: Any, category: Any, *args: Any, **kwargs: Any) -> None:
+        _say(f"warning: {category.__name__}: {message}")
+
+    warnings.showwarning = one_line
 
 
 def run(argv: Sequence[str]) -> dict:
-    """Parse ``argv`` (without the program name), run the scene and return its result.
+    """Parse ``argv`` (without the program name), run the scene, print and return its result.
 
     Raises:
         UsageError, ValueError: bad input (nothing has been solved).
     """
-    top = _top_parser()
+    from . import report
+
     if not argv:
         raise UsageError(f"a scene is required; one of: {', '.join(SCENES)} (see --help)")
     if argv[0] in ("-h", "--help"):
         if _rank() == 0:
-            top.print_help()
+            _top_parser().print_help()
         raise SystemExit(0)
-    ns = top.parse_args(list(argv[:1]))
-    mod = _load(ns.scene)
-    args = _scene_parser(ns.scene, mod).parse_args(list(argv[1:]))
+    ns = _top_parser().parse_args(list(argv[:1]))
+    mod, params, args = _parse(ns.scene, argv[1:])
+    _quiet(args.verbose)
     if args.progress:
         os.environ[PROGRESS_ENV] = "1"
-    result = mod.run(params_from_namespace(mod.Params, args), args.out)
+    result = mod.run(params, args.out)
     if _rank() == 0:
+        series = () if args.series else getattr(mod, "SERIES", ())
         if args.json:
-            print(json.dumps(result, sort_keys=True, default=float), flush=True)
+            print(report.as_json({k: v for k, v in result.items() if k not in series}),
+                  flush=True)
         else:
-            for k, v in result.items():
-                print(f"{k}: {v}")
-            sys.stdout.flush()
+            print(report.table(ns.scene, result, getattr(mod, "REPORT", ()), args.out),
+                  flush=True)
+    for line in report.warnings(result):
+        _say(f"warning: {line}")
     return result
 
 
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise Interrupted(signum, f"interrupted by {signal.Signals(signum).name}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (0, or 2 on bad input)."""
+    """Entry point; returns the exit status (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else argv
+    # PETSc's own signal handler would abort on SIGTERM/SIGPIPE; the package handles both
+    os.environ["PETSC_OPTIONS"] = (os.environ.get("PETSC_OPTIONS", "")
+                                   + " -no_signal_handler").strip()
+    old = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         run(argv)
     except (UsageError, ValueError) as exc:
-        if _rank() == 0:
-            msg = " ".join(str(exc).split())  # one line
-            print(f"{PROG}: error: {msg}", file=sys.stderr, flush=True)
+        _say(f"error: {exc}")
         return 2
     except ValidityStop as stop:  # the model left its range: the files are complete
-        if _rank() == 0:
-            print(f"{PROG}: {' '.join(str(stop).split())}", file=sys.stderr, flush=True)
+        _say(f"stopped: {stop}")
         return 1
     except SolverError as exc:  # a solve that did not converge, after the input was valid
         if os.environ.get("DOLFINX_CELL_DEBUG") == "1":
             raise
-        if _rank() == 0:
-            msg = " ".join(str(exc).split())
-            print(f"{PROG}: run failed: {msg} (DOLFINX_CELL_DEBUG=1 shows the traceback)",
-                  file=sys.stderr, flush=True)
+        _say(f"run failed: {exc} (DOLFINX_CELL_DEBUG=1 shows the traceback)")
         return 1
+    except (Interrupted, KeyboardInterrupt) as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
+        _say(f"interrupted: {exc or 'by SIGINT'} (with --out, the steps computed so far are "
+             "in the '.partial' files)")
+        return 128 + signum
+    except BrokenPipeError:  # stdout closed early (| head): end quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 128 + int(signal.SIGPIPE)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
     return 0

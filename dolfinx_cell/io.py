@@ -36,8 +36,8 @@ from . import compat
 from .kinematics import von_mises
 
 __all__ = [
-    "XDMFWriter", "check_writable", "geometry_degree", "save_figure", "write_csv", "write_json",
-    "write_text",
+    "XDMFWriter", "check_writable", "geometry_degree", "save_figure", "to_json", "write_csv",
+    "write_json", "write_text",
 ]
 
 
@@ -94,13 +94,28 @@ def _jsonable(obj: Any) -> Any:
     raise TypeError(f"cannot write {type(obj).__name__} to JSON")
 
 
+def to_json(obj: Any, indent: int | None = None) -> str:
+    """``obj`` as standard JSON text (sorted keys; numpy values allowed).
+
+    Raises:
+        ValueError: ``obj`` holds a NaN or an infinity.
+    """
+    try:
+        return json.dumps(obj, indent=indent, sort_keys=True, default=_jsonable,
+                          allow_nan=False)
+    except ValueError:
+        raise ValueError("a result is not finite (NaN or infinity), which standard JSON "
+                         "cannot hold") from None
+
+
 def write_json(path: str | os.PathLike, obj: Any, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically (numpy scalars/arrays allowed).
+    """Write ``obj`` as indented, standard JSON to ``path`` atomically (numpy scalars and
+    arrays allowed; NaN and infinities are refused, since standard JSON has none).
 
     The object is serialised completely before the file is touched, so an object that
     cannot be serialised leaves no file behind.
     """
-    text = json.dumps(obj, indent=2, sort_keys=True, default=_jsonable) + "\n"
+    text = to_json(obj, indent=2) + "\n"
     write_text(path, text, comm)
 
 

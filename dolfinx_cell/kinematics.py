@@ -2,7 +2,7 @@
 
 Coordinates are (r, z) = (x[0], x[1]); the axis of symmetry is r = 0. A displacement
 is u = (u_r, u_z). The strain has the four non-zero components
-(ε_rr, ε_zz, ε_θθ = u_r / r, ε_rz), and volume and surface integrals carry the weight
+(ε_rr, ε_zz, ε_θθ = u_r / r, ε_rz; on the axis its limit ∂u_r/∂r), and volume and surface integrals carry the weight
 2πr. Stresses are stored as 4-vectors (σ_rr, σ_zz, σ_θθ, σ_rz).
 
 The :class:`Kinematics` protocol is the seam where other kinematics plug in (a
@@ -17,7 +17,10 @@ from __future__ import annotations
 import math
 from typing import Any, Protocol
 
+import numpy as np
 import ufl
+from mpi4py import MPI
+from ufl.algorithms.analysis import extract_arguments
 
 __all__ = [
     "KINEMATICS",
@@ -58,6 +61,19 @@ class AxisymmetricSmallStrain:
     def __init__(self, mesh: Any):
         self.mesh = mesh
         self.x = ufl.SpatialCoordinate(mesh)
+        # points closer to the axis than this are on it (round-off of the mesh coordinates)
+        extent = float(np.max(np.abs(mesh.geometry.x[:, :2]), initial=0.0))
+        self.axis_tol = 1e-12 * mesh.comm.allreduce(extent, op=MPI.MAX)
+
+    def hoop(self, u: Any) -> Any:
+        """u_r / r; for a field (not a test or trial function) with its limit ∂u_r/∂r on
+        the axis (where u_r = 0), so that fields evaluated at axis nodes (von Mises in
+        the XDMF output) stay finite. Quadrature points never lie on the axis, so the
+        forms' values are u_r / r either way."""
+        if extract_arguments(u):
+            return u[0] / self.x[0]
+        return ufl.conditional(ufl.gt(self.x[0], self.axis_tol), u[0] / self.x[0],
+                               ufl.grad(u)[0, 0])
 
     def weight(self) -> Any:
         return 2.0 * math.pi * self.x[0]
@@ -66,13 +82,13 @@ class AxisymmetricSmallStrain:
         g = ufl.grad(u)
         e_rz = 0.5 * (g[0, 1] + g[1, 0])
         return ufl.as_tensor(
-            [[g[0, 0], e_rz, 0.0], [e_rz, g[1, 1], 0.0], [0.0, 0.0, u[0] / self.x[0]]]
+            [[g[0, 0], e_rz, 0.0], [e_rz, g[1, 1], 0.0], [0.0, 0.0, self.hoop(u)]]
         )
 
     def deformation_gradient(self, u: Any) -> Any:
         g = ufl.grad(u)
         return ufl.as_tensor([[1.0 + g[0, 0], g[0, 1], 0.0], [g[1, 0], 1.0 + g[1, 1], 0.0],
-                              [0.0, 0.0, 1.0 + u[0] / self.x[0]]])
+                              [0.0, 0.0, 1.0 + self.hoop(u)]])
 
     @staticmethod
     def to_vector(t: Any) -> Any:

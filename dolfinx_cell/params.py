@@ -106,15 +106,19 @@ def _show(value: Any) -> str:
 
 
 def add_params_arguments(parser: argparse.ArgumentParser, cls: type,
-                         flags: dict[str, str] | None = None) -> None:
+                         flags: dict[str, str] | None = None) -> list[str]:
     """Add one option per field of the dataclass ``cls`` to ``parser``.
 
     Args:
         parser: the scene's parser.
         cls: the scene's ``Params`` dataclass.
         flags: field name -> option name, where the option is not ``--field-name``.
+
+    Returns:
+        The options added (each takes one value).
     """
     helps = field_comments(cls)
+    added: list[str] = []
     for f in dataclasses.fields(cls):
         conv, optional = _converter(str(f.type))
         flag = (flags or {}).get(f.name, "--" + f.name.replace("_", "-"))
@@ -123,8 +127,11 @@ def add_params_arguments(parser: argparse.ArgumentParser, cls: type,
         text = f"{text} (default {_show(default)})" if text else f"(default {_show(default)})"
         if optional:
             text += "; 'none' for None"
+        choices = f.metadata.get("choices")
         parser.add_argument(flag, dest=f.name, type=conv, default=default, help=text,
-                            choices=f.metadata.get("choices"), metavar=f.name.upper())
+                            choices=choices, metavar=None if choices else f.name.upper())
+        added.append(flag)
+    return added
 
 
 def params_from_namespace(cls: type, ns: argparse.Namespace) -> Any:

@@ -72,8 +72,12 @@ class PenaltySimulation(ContactSimulation):
         du = b.duplicate()
         x_old = b.duplicate()
         res = self._penalty_residual(A, b).norm()
-        scale = max(b.norm(), res, 1e-300)
+        load = b.norm()
+        scale = max(load, res, 1e-300)
         tol = c.rtol * scale
+        # a stalled Newton is accepted only near equilibrium with the load itself: a
+        # start dominated by a stiff penalty term must not make any state acceptable
+        stall = 1e-6 * (load if load > 0 else scale)
         for it in range(1, c.max_iterations + 1):
             if res <= tol:
                 self.last["iterations"] = it - 1
@@ -108,7 +112,7 @@ class PenaltySimulation(ContactSimulation):
                 alpha *= 0.5
             step = alpha * du.norm()
             res = new
-            if step <= 1e-13 * max(x.norm(), 1e-300) and res <= 1e-6 * scale:
+            if step <= 1e-13 * max(x.norm(), 1e-300) and res <= stall:
                 # no progress possible beyond round-off
                 self.last["iterations"] = it
                 return

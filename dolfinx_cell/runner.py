@@ -5,12 +5,18 @@
 and after every step, asks each observer for a row of numbers. It owns what surrounds
 the numerics, so that no scene writes its own loop:
 
-* the output folder is checked for writability before the mesh is built;
+* the output folder and its target names are checked before the mesh is built;
 * XDMF fields (displacement, plus the scene's named fields) at the scene's output times,
   flushed as they go (:class:`~dolfinx_cell.io.XDMFWriter`);
 * ``<scene>.csv`` (one row per observation) and ``<scene>.json`` (the summary, the
   counters and the ``stopped`` reason), written atomically at the end, and also after a
-  failure or a validity stop, so that a crash keeps what was computed;
+  failure, an interrupt or a validity stop, so that a crash keeps what was computed;
+  which names a run's files get, and how an earlier run's files are settled, is the rule
+  of :mod:`dolfinx_cell.runfiles`;
+* SIGINT/SIGTERM end the run between two steps on every rank
+  (:mod:`dolfinx_cell.interrupts`), with the files as after a failure;
+* every observed number is checked to be finite (a non-finite one is a
+  :class:`~dolfinx_cell.errors.SolverError` naming it and the time);
 * progress on stderr (rank 0) with ``Outputs.progress`` or ``DOLFINX_CELL_PROGRESS=1``.
 
 An observer is a callable ``observer(sim) -> dict`` of scalars read through the
@@ -23,6 +29,7 @@ for a normal end and the record's ``stopped`` holds the reason.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time as _time
@@ -35,7 +42,8 @@ import numpy as np
 from mpi4py import MPI
 
 from . import PROGRESS_ENV
-from .errors import ValidityStop
+from .errors import Interrupted, SolverError, ValidityStop
+from .interrupts import DeferredSignals
 
 __all__ = ["Observer", "Record", "run"]
 
@@ -104,7 +112,7 @@ def run(
     *,
     fields: FieldMap | None = None,
     summarize: Callable[[Record], dict[str, Any]] | None = None,
-    finish: Callable[[Record, Path], None] | None = None,
+    finish: Callable[[Record, Path, str], None] | None = None,
     body: Any = None,
     simulation: Any = None,
 ) -> Record:
@@ -118,8 +126,8 @@ def run(
         fields: extra XDMF fields by name (the displacement is always written).
         summarize: builds the summary (``Record.summary``, written as ``<scene>.json``)
             from the record; default: the columns. ``counters`` and ``stopped`` are added.
-        finish: writes further files (figures) from the record into ``out``; also called
-            after a failure, with what was recorded.
+        finish: ``finish(record, folder, stem)`` writes the scene's figures, named from
+            ``stem`` (``<scene>`` or ``<scene>.partial``); also called after a failure.
         body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh` to reuse.
         simulation: an already built simulation of ``scene`` to march instead.
 
@@ -130,8 +138,11 @@ def run(
     """
     from . import io
     from .factory import make_simulation
+    from .runfiles import RunFiles
 
-    folder = io.check_writable(out, comm) if out is not None else None
+    files = None
+    if out is not None:
+        files = RunFiles(io.check_writable(out, comm), scene.name, comm)
     t_start = _time.perf_counter()
     sim = simulation if simulation is not None else make_simulation(scene, comm, body)
     rec = Record(scene.name, simulation=sim)
@@ -140,19 +151,19 @@ def run(
         if start is not None:
             start(sim)
     outputs = scene.outputs
-    xw = None
-    if folder is not None and outputs.xdmf:
-        xw = io.XDMFWriter(folder / f"{scene.name}.xdmf", sim.mesh)
+    xw = files.xdmf(sim.mesh) if files is not None and outputs.xdmf else None
     dt = scene.time.dt if scene.time is not None else 1.0
     tol = 1e-9 * dt
     times = None if outputs.xdmf_times is None else sorted(set(outputs.xdmf_times))
     written: set[float] = set()
     progress = _Progress(sim, outputs.progress or os.environ.get(PROGRESS_ENV) == "1")
+    signals = DeferredSignals(comm)
 
     def callback(s: Any) -> None:
         row: dict[str, Any] = {"t": float(s.t)}
         for obs in observers:
             row.update(obs(s))
+        _check_finite(row)
         rec.rows.append(row)
         if xw is not None and _due(float(s.t), times, written, tol):
             if times is None:
@@ -164,6 +175,7 @@ def run(
             why = stop(row) if stop is not None else None
             if why is not None:
                 raise ValidityStop(why)
+        signals.check(float(s.t))
 
     def write(complete: bool) -> None:
         rec.wall_time = comm.allreduce(_time.perf_counter() - t_start, op=MPI.MAX)
@@ -181,22 +193,22 @@ def run(
         summary.setdefault("counters", sim.counters.as_dict())
         summary["stopped"] = rec.stopped
         rec.summary = summary
-        if folder is None:
-            return
-        io.write_json(folder / f"{scene.name}.json", summary, comm)
-        if rec.rows:
-            keys = [k for k, v in rec.rows[0].items() if _is_scalar(v)]
-            io.write_csv(folder / f"{scene.name}.csv", keys,
-                         [[r[k] for k in keys] for r in rec.rows], comm)
-        if finish is not None:
-            finish(rec, folder)
+        if files is not None:
+            figures = None if finish is None else (
+                lambda folder, stem: finish(rec, folder, stem))
+            files.write(summary, rec.rows, complete, figures)
 
     try:
-        sim.run(callback)
+        with signals:
+            sim.run(callback)
     except ValidityStop as stop:
         rec.stopped = str(stop)
         write(complete=True)
         return rec
+    except Interrupted as exc:
+        rec.stopped = str(exc)
+        write(complete=False)
+        raise
     except BaseException as exc:
         rec.stopped = f"failed at t={float(sim.t):.6g}: {' '.join(str(exc).split())}"
         write(complete=False)
@@ -205,7 +217,8 @@ def run(
     return rec
 
 
-def _is_scalar(v: Any) -> bool:
-    return isinstance(v, (bool, int, float, np.integer, np.floating)) or v is None or (
-        isinstance(v, str))
-
+def _check_finite(row: dict[str, Any]) -> None:
+    """Raise SolverError if a number of ``row`` is NaN or infinite."""
+    for key, v in row.items():
+        if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+            raise SolverError(f"{key} is not finite ({v}) at t={row['t']:.6g}")

@@ -6,10 +6,12 @@ with one message that names the field and the value it got.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 
-__all__ = ["check_even_n", "check_finite", "check_nu", "check_positive"]
+__all__ = ["MAGNITUDE_MAX", "MAGNITUDE_MIN", "check_even_n", "check_finite", "check_magnitudes",
+           "check_nu", "check_positive", "check_unused"]
 
 
 def check_even_n(n: object, name: str = "n") -> int:
@@ -50,3 +52,58 @@ def check_finite(name: str, value: object) -> float:
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {name}={value}")
     return out
+
+
+#: every number of a scene's parameters is 0 or has a magnitude in [MAGNITUDE_MIN, MAGNITUDE_MAX]
+MAGNITUDE_MIN, MAGNITUDE_MAX = 1e-12, 1e12
+
+
+def check_magnitudes(params: object) -> None:
+    """Every number of the dataclass ``params`` is finite and 0 or of a magnitude in
+    [1e-12, 1e12] (tuples of numbers included): the admissible range of every field.
+
+    In the package's units (µm, s, Pa) no physical parameter comes near these bounds,
+    and inside them no product of two fields (a modulus over a step length, a stress
+    over a modulus) can overflow the step matrix or a result.
+    """
+    for f in dataclasses.fields(params):  # type: ignore[arg-type]
+        value = getattr(params, f.name)
+        flat = _numbers(value)
+        for v in flat:
+            if not (math.isfinite(v) and (v == 0 or MAGNITUDE_MIN <= abs(v) <= MAGNITUDE_MAX)):
+                raise ValueError(f"{f.name} must be finite, and 0 or of a magnitude in "
+                                 f"[{MAGNITUDE_MIN:g}, {MAGNITUDE_MAX:g}], got "
+                                 f"{f.name}={_show(value)}")
+
+
+def check_unused(params: object, used: set[str], reason: str) -> None:
+    """Refuse a field of ``params`` that differs from its default but has no effect.
+
+    Args:
+        params: a scene's parameter dataclass.
+        used: the names of the fields that the chosen options use; the others must keep
+            their defaults.
+        reason: the choice that makes them unused, e.g. ``"model='kv'"``.
+    """
+    for f in dataclasses.fields(params):  # type: ignore[arg-type]
+        if f.name in used or f.default is dataclasses.MISSING:
+            continue
+        value = getattr(params, f.name)
+        if value != f.default:
+            raise ValueError(f"{f.name}={_show(value)} has no effect with {reason}")
+
+
+def _numbers(value: object) -> list[float]:
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return []
+    if isinstance(value, numbers.Real):
+        return [float(value)]
+    if isinstance(value, (tuple, list)):
+        return [v for item in value for v in _numbers(item)]
+    return []
+
+
+def _show(value: object) -> str:
+    if isinstance(value, (tuple, list)):
+        return ",".join(_show(v) for v in value)
+    return str(value)

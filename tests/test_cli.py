@@ -112,7 +112,7 @@ def test_good_run_with_out(tmp_path: Path):
 def test_progress_goes_to_stderr(tmp_path: Path):
     """--progress reports steps on stderr; stdout still holds exactly one JSON object."""
     r = cli("block", "--model", "sls", "--dt", "1", "--t-end", "20", "--progress", "--json",
-            cwd=tmp_path)
+            "--series", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     steps = [ln for ln in r.stderr.splitlines() if ln.startswith("[block] step ")]
     assert steps and steps[-1].startswith("[block] step 21/21 ")  # 20 steps + the jump step

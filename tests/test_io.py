@@ -87,6 +87,28 @@ def test_xdmf_roundtrip(tmp_path: Path):
     assert np.allclose(u_file[:, :2], u_pts, atol=1e-12 * scale, rtol=0)
 
 
+@pytest.mark.parametrize("degree,order", [(1, 1), (2, 2), (3, 2)])
+def test_xdmf_fields_finite_and_von_mises_at_the_pole(tmp_path: Path, degree, order):
+    """Every written value is finite, the axis nodes included (ε_θθ = u_r/r takes its
+    limit ∂u_r/∂r there). Under n = 0 (uniform normal traction σ0) the state is uniform,
+    σ = σ0 I: von Mises is 0, and P1/P2/P3 on straight or isoparametric curved cells
+    represent the linear displacement exactly, so the pole's value is round-off of σ0."""
+    from dolfinx_cell.scenes.sphere import run_sphere
+
+    p = SphereParams(n=0, nu=0.3, degree=degree, order=order, h=0.5, h_surface=None)
+    run_sphere(p, tmp_path)
+    if MPI.COMM_WORLD.rank == 0:
+        with h5py.File(tmp_path / "sphere.h5", "r") as h5:
+            x = h5["/Mesh/mesh/geometry"][...]
+            for name in h5["/Function"]:
+                for step in h5[f"/Function/{name}"]:
+                    assert np.all(np.isfinite(h5[f"/Function/{name}/{step}"][...])), name
+            vm = h5["/Function/von_mises/0"][...].reshape(-1)
+        pole = np.argmin(np.hypot(x[:, 0], x[:, 1] - 1.0))
+        assert np.hypot(*x[pole, :2] - (0.0, 1.0)) < 1e-12
+        assert abs(vm[pole]) <= 1e-10 * abs(p.sigma0)
+
+
 def test_xdmf_abandoned_run_keeps_partial(tmp_path: Path):
     p = SphereParams(n=2, nu=0.3, degree=2, h=0.5, h_surface=None)
     sim = Simulation(sphere_scene(p))

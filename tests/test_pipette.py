@@ -87,14 +87,16 @@ def test_penalty_close_to_multiplier():
 
 def test_step_cut_then_one_line_error(tmp_path):
     """An active set that cannot settle in one iteration: halving down to dt_min, then a
-    one-line error naming the time and residual; the series written so far is readable."""
+    one-line error naming the time and residual; the series written so far is readable
+    under the partial names, and no final name appears (runfiles' rule)."""
     p = replace(QUICK, max_iterations=1, dt_min=0.4)
     with pytest.raises(ContactError) as err:
         run_pipette(p, str(tmp_path))
     msg = str(err.value)
     assert "\n" not in msg and "t=" in msg and "residual" in msg
-    data = json.loads((tmp_path / "pipette.json").read_text())
-    assert data["series"][0]["t"] == 0.0
+    data = json.loads((tmp_path / "pipette.partial.json").read_text())
+    assert data["series"][0]["t"] == 0.0 and data["stopped"].startswith("failed at t=")
+    assert not (tmp_path / "pipette.json").exists() and not (tmp_path / "pipette.xdmf").exists()
 
 
 def test_deformation_measures_exact():

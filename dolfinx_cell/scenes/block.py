@@ -25,7 +25,7 @@ for the defaults); the SLS stays second order. Use ``l_step = 0`` for convergenc
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -47,7 +47,7 @@ from ..meshes import MeshSpec
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
-from ..validation import check_nu
+from ..validation import check_magnitudes, check_nu, check_unused
 
 __all__ = ["BlockParams", "BlockStrains", "MODELS", "Params", "block_material",
            "block_scene", "exact_strain", "load_history", "run", "run_block", "summarize"]
@@ -92,10 +92,15 @@ class BlockParams:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
+        check_magnitudes(self)
         if self.model not in MODELS:
             raise ValueError(f"model must be one of {MODELS}, got model={self.model!r}")
         used = {"sls": ("E0", "E1", "eta1"), "kv": ("E", "eta"), "3pf": ("k", "eta1", "eta2"),
                 "burgers": ("E", "eta1", "k", "eta2"), "prony": ()}[self.model]
+        model_fields = {"E0", "E1", "eta1", "E", "eta", "k", "eta2", "prony_terms"}
+        mine = set(used) | ({"E0", "prony_terms"} if self.model == "prony" else set())
+        check_unused(self, {f.name for f in fields(self)} - model_fields | mine,
+                     f"model={self.model!r}")
         for name in used + ("width", "height", "h"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -289,5 +294,9 @@ def run(p: BlockParams, out: str | None = None, comm: MPI.Comm = MPI.COMM_WORLD
     return res
 
 
+#: the key results the CLI prints, and the time series (printed by --json only with --series)
+REPORT = (("max_rel_error", "max |ε_h − ε| / max |ε| (closed form)", ""),
+          ("lateral_ratio_error", "max |ε_rr + ν ε_zz| / max |ε_zz|", ""))
+SERIES = ("t", "after_jump", "strain_zz", "strain_rr", "exact")
 #: the CLI's parameters
 Params = BlockParams

@@ -27,7 +27,7 @@ time); the files written so far stay readable. Files and figure: :mod:`.pipette_
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -52,7 +52,7 @@ from ..scene import (
     Scene,
     TimeGrid,
 )
-from ..validation import check_nu
+from ..validation import check_magnitudes, check_nu, check_unused
 from .pipette_output import ShapeAlbum, deformed_triangles
 
 __all__ = ["DYN_PER_CM2", "FLAGS", "Params", "PipetteObserver", "PipetteParams",
@@ -95,6 +95,12 @@ class PipetteParams:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field, before anything is built."""
+        check_magnitudes(self)
+        names = {f.name for f in fields(self)}
+        if self.contact != "penalty":
+            check_unused(self, names - {"penalty_factor"}, f"contact={self.contact!r}")
+        if self.model != "temporal":
+            check_unused(self, names - {"tau", "drop_E", "drop_eta"}, f"model={self.model!r}")
         def pos(name: str) -> None:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -303,13 +309,22 @@ def run_pipette(p: PipetteParams, out: str | None = None,
     obs = PipetteObserver(p)
     rec = runner.run(pipette_scene(p), [obs], out, comm,
                      summarize=lambda r: summarize(p, obs, r),
-                     finish=lambda r, folder: obs.album.plot(
-                         folder / "pipette_shapes.png", obs.cone, p.strain_limit))
+                     finish=lambda r, folder, stem: obs.album.plot(
+                         folder / f"{stem}_shapes.png", obs.cone, p.strain_limit))
     if rec.stopped is not None:
         raise ValidityStop(rec.stopped, rec.summary)
     return rec.summary
 
 
+#: the key results the CLI prints, and the time series (printed by --json only with --series)
+REPORT = (("displacement_um", "displacement of the trailing edge", "µm"),
+          ("deformed_length_um", "deformed length D", "µm"),
+          ("max_strain", "largest principal strain", ""),
+          ("small_strain_valid", "within --strain-limit", ""),
+          ("max_penetration", "largest penetration / R", ""),
+          ("newton_iterations_total", "contact iterations", ""),
+          ("run_time_s", "run time", "s"))
+SERIES = ("series",)
 #: the CLI's parameters (``python -m dolfinx_cell pipette --help``), its run and the
 #: options that are not ``--field-name``
 Params = PipetteParams

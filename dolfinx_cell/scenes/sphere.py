@@ -25,7 +25,7 @@ from ..observables import AxisStrains
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene
-from ..validation import check_even_n, check_finite, check_nu, check_positive
+from ..validation import check_even_n, check_finite, check_magnitudes, check_nu, check_positive
 
 FORMULATIONS = ("displacement", "mixed")
 
@@ -64,6 +64,7 @@ class SphereParams:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
+        check_magnitudes(self)
         check_even_n(self.n)
         check_nu(self.nu)
         check_positive("G", self.G)
@@ -190,6 +191,12 @@ def run_sphere(p: SphereParams, out: str | None = None, comm: MPI.Comm = MPI.COM
     return rec.summary
 
 
+#: the key results the CLI prints (result key, label, unit)
+REPORT = (("strain_axis", "strain along the axis", ""), ("analytic_axis", "  exact (Lur'e)", ""),
+          ("rel_error_axis", "  relative error", ""),
+          ("strain_equator", "strain at the equator", ""),
+          ("analytic_equator", "  exact (Lur'e)", ""), ("rel_error_equator", "  relative error", ""),
+          ("dofs", "degrees of freedom", ""), ("total_seconds", "run time", "s"))
 #: the CLI's parameters (``python -m dolfinx_cell sphere --help``) and its run
 Params = SphereParams
 run = run_sphere

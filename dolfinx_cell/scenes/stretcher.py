@@ -25,7 +25,7 @@ inside the "< 6 % up to 2.5 s" the thesis states; strains are linear in σ0.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +41,7 @@ from ..observables import AxisStrains, SpringVonMises
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
-from ..validation import check_even_n, check_nu
+from ..validation import check_even_n, check_magnitudes, check_nu, check_unused
 
 __all__ = [
     "PARAMETER_SETS",
@@ -98,6 +98,10 @@ class StretcherParams:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field (before any mesh or solve)."""
+        check_magnitudes(self)
+        if self.nucleus is None:
+            check_unused(self, {f.name for f in fields(self)} - {"nucleus_material"},
+                         "no nucleus (set --nucleus)")
         check_even_n(self.n)
         if not 0.0 < self.cortex < 1.0:
             raise ValueError(f"cortex fraction must lie in (0, 1), got cortex={self.cortex}")
@@ -286,7 +290,7 @@ def run_stretcher(p: StretcherParams = StretcherParams(), out: str | Path | None
             fields[name] = lambda s, name=name: s.parameter(name)
     rec = runner.run(scene, [obs], out, comm, fields=fields,
                      summarize=lambda r: summarize(p, obs, r),
-                     finish=lambda r, folder: plot_strains(folder, r.summary))
+                     finish=lambda r, folder, stem: plot_strains(folder, r.summary, stem))
     result = dict(rec.summary)
     if keep_map:
         result["vm_map"] = obs.found["map"]
@@ -314,6 +318,13 @@ def plot_strains(folder: Path, result: dict[str, Any], stem: str = "stretcher") 
     comm.barrier()
 
 
+#: the key results the CLI prints, and the time series (printed by --json only with --series)
+REPORT = (("peak_strain_axis", "peak strain along the laser axis", ""),
+          ("t_peak", "  at", "s"), ("residual_strain_axis", "residual strain at t_end", ""),
+          ("vm_max", "max von Mises of the spring", "Pa"), ("vm_max_rho", "  at ρ/R", ""),
+          ("vm_max_theta_deg", "  at θ from the axis", "°"), ("vm_time", "  at t", "s"),
+          ("num_dofs", "degrees of freedom", ""), ("wall_time", "run time", "s"))
+SERIES = ("times", "strain_axis", "strain_perp", "vm_max_series")
 #: the CLI's parameters (``python -m dolfinx_cell stretcher --help``) and its run
 Params = StretcherParams
 run = run_stretcher

@@ -1,16 +1,14 @@
-"""Shared settings of the chapter-4 demos (``demo_stretcher_*.py``).
+"""The chapter-4 studies of the optical stretcher: defaults, sweeps, figures, summaries.
 
-Environment: ``DOLFINX_CELL_OUT`` (output root, default ``results``), ``DOLFINX_CELL_QUICK=1``
-(coarse mesh and Δt, for CI and ``make run``), ``CI=true`` (same as quick).
-
-The demos import this module by name: run as scripts, Python puts their folder (``demos/``)
-first on ``sys.path``; run as notebooks, the working directory is that folder.
+The ``demos/demo_stretcher_*.py`` scripts share these helpers. The quick-run switch, the
+output folders and rank-0 printing come from :mod:`dolfinx_cell.demo_support`
+(``DOLFINX_CELL_QUICK=1`` or ``CI=true``: coarse mesh and Δt). Figures are drawn on rank 0
+with matplotlib's Agg backend and saved atomically; every rank waits for them.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -18,38 +16,29 @@ from typing import Any
 
 from mpi4py import MPI
 
-from dolfinx_cell import io
-from dolfinx_cell.scenes.stretcher import StretcherParams, run_stretcher
+from .. import io
+from ..demo_support import quick, say
+from .stretcher import StretcherParams, run_stretcher
 
-__all__ = ["COMM", "QUICK", "base_params", "out_dir", "plot_curves", "plot_profiles",
-           "plot_sweep_with_profiles", "plot_vm_map", "say", "summary", "sweep"]
+__all__ = ["Curve", "base_params", "plot_curves", "plot_profiles", "plot_sweep_with_profiles",
+           "plot_vm_map", "summary", "sweep"]
 
 Curve = tuple[str, Sequence[float], Sequence[float]]  # (legend label, x values, y values)
 
-QUICK = os.environ.get("DOLFINX_CELL_QUICK") == "1" or os.environ.get("CI") == "true"
-COMM = MPI.COMM_WORLD
-
 
 def base_params(**kw: Any) -> StretcherParams:
-    """Demo defaults: full runs h = 0.1 R, Δt = 0.01 s; quick runs h = 0.3 R, Δt = 0.1 s."""
-    p = StretcherParams(h=0.3, dt=0.1) if QUICK else StretcherParams(h=0.1, dt=0.01)
+    """The demos' stretcher parameters, with ``kw`` replacing fields.
+
+    Full runs use h = 0.1 R and Δt = 0.01 s; quick runs (:func:`~dolfinx_cell.demo_support.quick`)
+    h = 0.3 R and Δt = 0.1 s.
+    """
+    p = StretcherParams(h=0.3, dt=0.1) if quick() else StretcherParams(h=0.1, dt=0.01)
     return replace(p, **kw)
 
 
-def out_dir(name: str) -> Path:
-    """``$DOLFINX_CELL_OUT/<name>``, created and checked writable."""
-    return io.check_writable(Path(os.environ.get("DOLFINX_CELL_OUT", "results")) / name, COMM)
-
-
-def say(*args: Any) -> None:
-    """Print on rank 0 only."""
-    if COMM.rank == 0:
-        print(*args, flush=True)
-
-
-def summary(folder: Path, data: dict[str, Any]) -> None:
-    """Write ``summary.json`` atomically."""
-    io.write_json(folder / "summary.json", {"quick": QUICK, **data}, COMM)
+def summary(folder: Path, data: dict[str, Any], comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+    """Write ``folder/summary.json`` atomically: ``{"quick": quick(), **data}``."""
+    io.write_json(folder / "summary.json", {"quick": quick(), **data}, comm)
 
 
 def sweep(cases: Sequence[tuple[str, dict[str, Any], StretcherParams]],
@@ -81,9 +70,9 @@ def sweep(cases: Sequence[tuple[str, dict[str, Any], StretcherParams]],
 
 def plot_curves(path: Path, curves: Sequence[Curve],
                 xlabel: str = "t (s)", ylabel: str = "strain along the laser axis",
-                extra: Any = None) -> None:
+                extra: Any = None, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
     """Line plot on rank 0 (Agg), saved atomically; ``extra(fig)`` may add panels."""
-    if COMM.rank == 0:
+    if comm.rank == 0:
         import matplotlib
 
         matplotlib.use("Agg")
@@ -99,7 +88,7 @@ def plot_curves(path: Path, curves: Sequence[Curve],
         if extra:
             extra(fig)
         io.save_figure(fig, path)
-    COMM.barrier()
+    comm.barrier()
 
 
 def plot_profiles(fig: Any, p: StretcherParams, key: str, idx: int, label: str, panel: int,
@@ -108,8 +97,8 @@ def plot_profiles(fig: Any, p: StretcherParams, key: str, idx: int, label: str, 
     of ``key`` ("alpha" or "profile"), the other profile settings taken from ``p``."""
     import numpy as np
 
-    from dolfinx_cell.fields import RadialProfile
-    from dolfinx_cell.scenes.stretcher import PARAMETER_SETS
+    from ..fields import RadialProfile
+    from .stretcher import PARAMETER_SETS
 
     ax = fig.add_subplot(1, 3, panel)
     rho = np.linspace(0, 1, 201)
@@ -133,11 +122,12 @@ def plot_sweep_with_profiles(path: Path, curves: Sequence[Curve], p: StretcherPa
     plot_curves(path, curves, extra=extra)
 
 
-def plot_vm_map(path: Path, m: dict[str, Any], res: dict[str, Any], title: str) -> None:
+def plot_vm_map(path: Path, m: dict[str, Any], res: dict[str, Any], title: str,
+                comm: MPI.Comm = MPI.COMM_WORLD) -> None:
     """Filled contours of the spring von Mises stress ``m`` (``r``, ``z``, ``vm`` at the
     quadrature points) in the (r, z) quarter, with the maximum of ``res`` (red star) and the
     cortex boundary ρ = ρc (white dashes); drawn on rank 0, saved atomically."""
-    if COMM.rank == 0:
+    if comm.rank == 0:
         import matplotlib
 
         matplotlib.use("Agg")
@@ -158,4 +148,4 @@ def plot_vm_map(path: Path, m: dict[str, Any], res: dict[str, Any], title: str) 
         ax.set_ylabel("z, laser axis (µm)")
         ax.set_title(title, fontsize=9)
         io.save_figure(fig, path)
-    COMM.barrier()
+    comm.barrier()

@@ -1,0 +1,61 @@
+"""What the command line prints: a short table for a person, or one JSON object.
+
+A scene module lists its key results as ``REPORT = ((key, label, unit), ...)``; the
+plain output is one aligned line per key present in the result, then where the files
+are. Import-light (no dolfinx).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+__all__ = ["as_json", "table", "warnings"]
+
+#: (result key, label, unit)
+Row = tuple[str, str, str]
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool) or v is None:
+        return {True: "yes", False: "no", None: "—"}[v]
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if v == 0 or 1e-3 <= abs(v) < 1e5:
+            return f"{v:.6g}"
+        return f"{v:.4e}"
+    return str(v)
+
+
+def table(scene: str, result: dict[str, Any], rows: Sequence[Row], out: str | None) -> str:
+    """The key results of ``result`` as aligned ``label  value unit`` lines."""
+    lines = [f"{scene}:"]
+    shown = [(label, _fmt(result[key]), unit) for key, label, unit in rows if key in result]
+    width = max((len(label) for label, _, _ in shown), default=0)
+    lines += [f"  {label:<{width}}  {value}{' ' + unit if unit else ''}"
+              for label, value, unit in shown]
+    if result.get("stopped"):
+        lines.append(f"  stopped: {result['stopped']}")
+    if out is not None:
+        lines.append(f"  files in {out}/: {scene}.json, {scene}.csv, {scene}.xdmf (ParaView)")
+    return "\n".join(lines)
+
+
+def as_json(result: dict[str, Any]) -> str:
+    """``result`` as one line of standard JSON (NaN and infinities refused)."""
+    from .io import to_json
+
+    return to_json(result)
+
+
+def warnings(result: dict[str, Any]) -> Iterable[str]:
+    """One line for each way the result is outside its model's range of validity."""
+    if result.get("small_strain_valid") is False:
+        e, limit = result.get("max_strain"), result.get("strain_limit")
+        at = result.get("strain_limit_exceeded_at_s")
+        when = f" from t = {at:g} s" if isinstance(at, (int, float)) and math.isfinite(at) else ""
+        yield (f"the largest principal strain reached {_fmt(e)}, above --strain-limit "
+               f"{_fmt(limit)}{when}: small-strain results are not predictions there "
+               "(lower --dp and --dp-initial to stay in range)")
