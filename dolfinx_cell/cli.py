@@ -23,8 +23,8 @@ Exit status and the one line on stderr (rank 0 only, never a traceback):
  1    the run stopped: its model left its range        ``dolfinx_cell: stopped: ...`` (files
                                                       complete up to the stop)
  2    bad input, before anything was solved           ``dolfinx_cell: error: ...``
-130   interrupted by SIGINT (Ctrl-C)                  ``dolfinx_cell: interrupted: ...``
-143   interrupted by SIGTERM (Ctrl-C under mpirun)    ``dolfinx_cell: interrupted: ...``
+130   interrupted by SIGINT (Ctrl-C)                  ``dolfinx_cell: interrupted by ...``
+143   interrupted by SIGTERM (Ctrl-C under mpirun)    ``dolfinx_cell: interrupted by ...``
 141   stdout closed early (``| head``)                nothing
 ====  ==============================================  =====================================
 """
@@ -237,8 +237,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except (Interrupted, KeyboardInterrupt) as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
-        _say(f"interrupted: {exc or 'by SIGINT'} (with --out, the steps computed so far are "
-             "in the '.partial' files)")
+        what = str(exc) if isinstance(exc, Interrupted) else "interrupted by SIGINT"
+        _say(f"{what} (with --out, the steps computed so far are in the '.partial' files)")
         return 128 + signum
     except BrokenPipeError:  # stdout closed early (| head): end quietly
         devnull = os.open(os.devnull, os.O_WRONLY)

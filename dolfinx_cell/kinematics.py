@@ -2,8 +2,8 @@
 
 Coordinates are (r, z) = (x[0], x[1]); the axis of symmetry is r = 0. A displacement
 is u = (u_r, u_z). The strain has the four non-zero components
-(ε_rr, ε_zz, ε_θθ = u_r / r, ε_rz; on the axis its limit ∂u_r/∂r), and volume and surface integrals carry the weight
-2πr. Stresses are stored as 4-vectors (σ_rr, σ_zz, σ_θθ, σ_rz).
+(ε_rr, ε_zz, ε_θθ = u_r / r, ε_rz; on the axis its limit ∂u_r/∂r), and volume and
+surface integrals carry the weight 2πr. Stresses are stored as 4-vectors (σ_rr, σ_zz, σ_θθ, σ_rz).
 
 The :class:`Kinematics` protocol is the seam where other kinematics plug in (a
 total-Lagrangian finite-strain one, an incremental updated-mesh one): the balance, the

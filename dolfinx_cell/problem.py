@@ -148,7 +148,7 @@ class Simulation:
         if self.history.has_rhs:
             known = self.history.rhs_stress(self.u_old, self.u_older)
             L = L - ufl.inner(known, eps_v) * w * self.dx
-        if isinstance(L, int):
+        if isinstance(L, int) or L.empty():  # no load (or loads that vanish identically)
             L = ufl.inner(fem.Constant(self.mesh, PETSc.ScalarType((0.0, 0.0))), v) * w * self.dx
         self.solver = LinearSolver(a, L, self.bcs, self.u, self.counters, prefix=f"{sc.name}_")
 

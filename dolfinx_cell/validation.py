@@ -10,15 +10,30 @@ import dataclasses
 import math
 import numbers
 
-__all__ = ["MAGNITUDE_MAX", "MAGNITUDE_MIN", "check_even_n", "check_finite", "check_magnitudes",
-           "check_nu", "check_positive", "check_unused"]
+__all__ = ["DEGREE_MAX", "MAGNITUDE_MAX", "MAGNITUDE_MIN", "N_MAX", "check_even_n", "check_finite",
+           "check_int", "check_magnitudes", "check_nu", "check_positive", "check_unused"]
+
+
+#: the largest load exponent n of σ0 cosⁿθ (beyond it the load is a point force in effect)
+N_MAX = 100
+#: the largest Lagrange degree a scene accepts
+DEGREE_MAX = 4
 
 
 def check_even_n(n: object, name: str = "n") -> int:
-    """``n`` as an int after checking it is an even integer >= 0 (not a bool)."""
-    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or int(n) < 0 or int(n) % 2:
-        raise ValueError(f"{name} must be an even integer >= 0, got {name}={n}")
+    """``n`` as an int after checking it is an even integer in [0, N_MAX] (not a bool)."""
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or not 0 <= int(n) <= N_MAX \
+            or int(n) % 2:
+        raise ValueError(f"{name} must be an even integer in [0, {N_MAX}], got {name}={n}")
     return int(n)
+
+
+def check_int(name: str, value: object, low: int, high: int) -> int:
+    """``value`` as an int after checking it is an integer in [low, high] (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
+            or not low <= int(value) <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {name}={value}")
+    return int(value)
 
 
 def check_nu(nu: object, name: str = "nu") -> float:

@@ -289,7 +289,8 @@ def test_stress_matches_fd_of_displacement(n: int, nu: float) -> None:
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: sphere_solution(3, 0.3), "n must be an even integer >= 0, got n=3"),
+        (lambda: sphere_solution(3, 0.3), r"n must be an even integer in \[0, 100\], got n=3"),
+        (lambda: sphere_solution(102, 0.3), r"n must be an even integer in \[0, 100\], got n=102"),
         (lambda: sphere_solution(-2, 0.3), "n=-2"),
         (lambda: sphere_solution(2.0, 0.3), "n must be an even integer"),
         (lambda: sphere_solution(True, 0.3), "n must be an even integer"),

@@ -47,7 +47,7 @@ from ..meshes import MeshSpec
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
-from ..validation import check_magnitudes, check_nu, check_unused
+from ..validation import DEGREE_MAX, check_int, check_magnitudes, check_nu, check_unused
 
 __all__ = ["BlockParams", "BlockStrains", "MODELS", "Params", "block_material",
            "block_scene", "exact_strain", "load_history", "run", "run_block", "summarize"]
@@ -128,8 +128,7 @@ class BlockParams:
         if self.h * self.width > min(self.width, self.height):
             raise ValueError(f"h (a fraction of width) must not exceed min(1, height/width), "
                              f"got h={self.h}")
-        if not (isinstance(self.degree, int) and self.degree >= 1):
-            raise ValueError(f"degree must be an integer >= 1, got degree={self.degree}")
+        check_int("degree", self.degree, 1, DEGREE_MAX)
         if isinstance(self.grade, bool) or not (isinstance(self.grade, int) and self.grade >= 0):
             raise ValueError(f"grade must be an integer >= 0, got grade={self.grade}")
 

@@ -12,7 +12,6 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import numpy as np
 from mpi4py import MPI
 
 from .. import compat, runner
@@ -25,7 +24,15 @@ from ..observables import AxisStrains
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene
-from ..validation import check_even_n, check_finite, check_magnitudes, check_nu, check_positive
+from ..validation import (
+    DEGREE_MAX,
+    check_even_n,
+    check_finite,
+    check_int,
+    check_magnitudes,
+    check_nu,
+    check_positive,
+)
 
 FORMULATIONS = ("displacement", "mixed")
 
@@ -69,17 +76,17 @@ class SphereParams:
         check_nu(self.nu)
         check_positive("G", self.G)
         check_positive("radius", self.radius)
-        check_finite("sigma0", self.sigma0)
+        if check_finite("sigma0", self.sigma0) == 0:
+            raise ValueError("sigma0 must not be 0: the errors are relative to the analytical "
+                             "strains, got sigma0=0.0")
         if not 0 < self.h <= 1.0:
             raise ValueError(f"mesh size h must lie in (0, 1] (a fraction of the radius), "
                              f"got h={self.h}")
         if self.h_surface is not None and not 0 < self.h_surface <= self.h:
             raise ValueError(
                 f"h_surface must lie in (0, h={self.h}], got h_surface={self.h_surface}")
-        for name in ("degree", "order"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {name}={v}")
+        check_int("degree", self.degree, 1, DEGREE_MAX)
+        check_int("order", self.order, 1, 2)
         if self.formulation not in FORMULATIONS:
             raise ValueError(f"formulation must be one of {FORMULATIONS}, got "
                              f"formulation={self.formulation!r}")
@@ -128,13 +135,20 @@ def analytic_strains(p: SphereParams) -> tuple[float, float]:
     return sol.strain_axis, sol.strain_equator
 
 
+def _scale(own: float, other: float) -> float:
+    """The strain a relative error refers to: its own exact value, or the other strain's
+    where it vanishes (the equator at ν = 0 and n = 2, for instance)."""
+    return abs(own) if abs(own) > 1e-12 * abs(other) else abs(other)
+
+
 def summarize(p: SphereParams, rec: Record) -> dict[str, Any]:
     """Strains (FE and analytic), relative errors, dofs, timings (s) and versions.
 
-    ``assembly_seconds`` is the matrix plus right-hand-side assembly and ``solve_seconds``
-    the LU factorization and back-substitution, both measured by repeating them on the
-    solved system (u is unchanged); ``total_seconds`` is mesh + forms (including any
-    JIT) + the solve + output.
+    Each relative error refers to its own exact strain (to the other strain where that
+    one vanishes). ``assembly_seconds`` is the matrix plus right-hand-side assembly and
+    ``solve_seconds`` the LU factorization and back-substitution, both measured by
+    repeating them on the solved system (u is unchanged); ``total_seconds`` is mesh +
+    forms (including any JIT) + the solve + output.
     """
     sim, comm = rec.simulation, rec.simulation.comm
     t0 = time.perf_counter()
@@ -162,8 +176,8 @@ def summarize(p: SphereParams, rec: Record) -> dict[str, Any]:
         "strain_equator": eq,
         "analytic_axis": aax,
         "analytic_equator": aeq,
-        "rel_error_axis": abs(ax - aax) / abs(aax),
-        "rel_error_equator": abs(eq - aeq) / abs(aeq),
+        "rel_error_axis": abs(ax - aax) / _scale(aax, aeq),
+        "rel_error_equator": abs(eq - aeq) / _scale(aeq, aax),
         "dofs": sim.num_dofs(),
         "cells": int(comm.allreduce(sim.mesh.topology.index_map(2).size_local)),
         "assembly_seconds": comm.allreduce(t_asm, op=MPI.MAX),
@@ -192,10 +206,11 @@ def run_sphere(p: SphereParams, out: str | None = None, comm: MPI.Comm = MPI.COM
 
 
 #: the key results the CLI prints (result key, label, unit)
-REPORT = (("strain_axis", "strain along the axis", ""), ("analytic_axis", "  exact (Lur'e)", ""),
-          ("rel_error_axis", "  relative error", ""),
+REPORT = (("strain_axis", "strain along the axis", ""),
+          ("analytic_axis", "  exact (Lur'e)", ""), ("rel_error_axis", "  relative error", ""),
           ("strain_equator", "strain at the equator", ""),
-          ("analytic_equator", "  exact (Lur'e)", ""), ("rel_error_equator", "  relative error", ""),
+          ("analytic_equator", "  exact (Lur'e)", ""),
+          ("rel_error_equator", "  relative error", ""),
           ("dofs", "degrees of freedom", ""), ("total_seconds", "run time", "s"))
 #: the CLI's parameters (``python -m dolfinx_cell sphere --help``) and its run
 Params = SphereParams

@@ -41,7 +41,14 @@ from ..observables import AxisStrains, SpringVonMises
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
-from ..validation import check_even_n, check_magnitudes, check_nu, check_unused
+from ..validation import (
+    DEGREE_MAX,
+    check_even_n,
+    check_int,
+    check_magnitudes,
+    check_nu,
+    check_unused,
+)
 
 __all__ = [
     "PARAMETER_SETS",
@@ -128,8 +135,9 @@ class StretcherParams:
         if self.h_surface is not None and not 0 < self.h_surface <= self.h:
             raise ValueError(
                 f"h_surface must lie in (0, h={self.h}], got h_surface={self.h_surface}")
-        if isinstance(self.degree, bool) or not isinstance(self.degree, int) or self.degree < 1:
-            raise ValueError(f"degree must be an integer >= 1, got degree={self.degree}")
+        check_int("degree", self.degree, 1, DEGREE_MAX)
+        if self.quadrature_degree is not None:
+            check_int("quadrature_degree", self.quadrature_degree, 1, 4 * DEGREE_MAX)
         if self.nucleus is not None:
             if not 0.0 < self.nucleus < self.rho_c:
                 raise ValueError(

@@ -1,0 +1,251 @@
+"""What surrounds the numerics: bad input, interrupts, pipes, output for people.
+
+Every bad input is refused before anything is built, in one stderr line that names the
+field, with exit status 2 and nothing written; an interrupted run ends on every rank with
+readable partial files; plain output is a short table; compiler noise stays hidden.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import fields
+from pathlib import Path
+
+import h5py
+import pytest
+
+from dolfinx_cell import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+
+
+def _env(**extra: str) -> dict[str, str]:
+    env = dict(os.environ, **MPI_ENV, **extra)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _main(capsys, argv: list[str]) -> tuple[int, str, str]:
+    status = cli.main(argv)
+    cap = capsys.readouterr()
+    return status, cap.out, cap.err
+
+
+# (argv, fragment of the one stderr line) -- every case of the reliability issue
+BAD = [
+    (["block", "--sigma0", "0"], "sigma0"),
+    (["block", "--model", "kv", "--E0", "nan"], "E0"),
+    (["block", "--sigma0", "1e308"], "sigma0"),
+    (["stretcher", "--sigma0", "1e308"], "sigma0"),
+    (["pipette", "--dp", "1e300"], "dp"),
+    (["pipette", "--contact", "penalty", "--penalty-factor", "1e300"], "penalty_factor"),
+    (["block", "--model", "sls", "--prony-terms", "1,2"], "prony_terms"),
+    (["pipette", "--contact", "lagrange", "--penalty-factor", "5"], "penalty_factor"),
+    (["pipette", "--tau", "5"], "tau"),
+    (["stretcher", "--nucleus-material", "1,2,3"], "nucleus_material"),
+    (["block", "--model", "kv", "--E1", "0.3"], "E1"),
+    (["block", "--dt", "-1"], "dt=-1"),
+    (["block", "--dt=-1"], "dt=-1"),
+    (["block", "--model", "kv", "--E", "-1e-3"], "E=-0.001"),
+    (["block", "--model", "kv", "--E", "1e308"], "E"),
+    (["sphere", "--G", "1e-300"], "G"),
+    (["sphere", "--n", "1000000"], "n"),
+    (["sphere", "--degree", "9"], "degree"),
+    (["sphere", "--order", "3"], "order"),
+    (["sphere", "--out", ""], "--out"),
+    (["sphere", "--n", "two"], "--n"),
+    (["stretcher", "--profile", "cubic"], "cubic"),
+    (["pipette", "--half-angle", "50"], "half_angle"),
+]
+
+
+@pytest.mark.parametrize("argv,fragment", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_is_one_line_and_writes_nothing(capsys, tmp_path, argv, fragment):
+    out = tmp_path / "out"
+    status, stdout, stderr = _main(capsys, argv + ["--out", str(out)] if "--out" not in argv
+                                   else argv)
+    lines = stderr.strip().splitlines()
+    assert status == 2 and stdout == ""
+    assert len(lines) == 1 and lines[0].startswith("dolfinx_cell: error: "), stderr
+    assert fragment in lines[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_directory_in_the_way_is_refused_before_the_solve(capsys, tmp_path):
+    (tmp_path / "sphere.json").mkdir()
+    status, _, stderr = _main(capsys, ["sphere", "--h", "0.5", "--degree", "1", "--out",
+                                       str(tmp_path)])
+    assert status == 2 and "is a directory" in stderr and len(stderr.splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sphere.json"]
+
+
+def test_negative_values_reach_the_field(capsys):
+    a = _main(capsys, ["sphere", "--nu", "-0.2", "--h", "0.5", "--degree", "2", "--json"])
+    b = _main(capsys, ["sphere", "--nu=-0.2", "--h", "0.5", "--degree", "2", "--json"])
+    assert a[0] == b[0] == 0
+    assert json.loads(a[1])["strain_axis"] == json.loads(b[1])["strain_axis"]
+
+
+def test_plain_output_is_a_short_table_and_json_has_no_series(capsys, tmp_path):
+    argv = ["pipette", "--t-hold", "2", "--dt", "1", "--h", "0.3", "--h-surface", "0.15"]
+    status, plain, stderr = _main(capsys, argv + ["--out", str(tmp_path)])
+    assert status == 0
+    assert len(plain.splitlines()) <= 12 and len(plain) < 800  # the series is not printed
+    assert "µm" in plain and str(tmp_path) in plain
+    # the default-size cell leaves the small-strain range: one warning line names the option
+    warn = [ln for ln in stderr.splitlines() if "warning" in ln]
+    assert len(warn) == 1 and "--strain-limit" in warn[0]
+    status, js, _ = _main(capsys, argv + ["--json"])
+    assert status == 0 and "series" not in json.loads(js)
+    status, js, _ = _main(capsys, argv + ["--json", "--series"])
+    assert status == 0 and len(json.loads(js)["series"]) == 4
+
+
+def test_run_files_one_set_per_folder(capsys, tmp_path):
+    """A failed run beside a complete one keeps the complete set and adds a partial set;
+    the next complete run replaces both."""
+    base = ["pipette", "--t-hold", "2", "--dt", "1", "--h", "0.3", "--h-surface", "0.15",
+            "--out", str(tmp_path)]
+    assert _main(capsys, base)[0] == 0
+    done = {"pipette.json", "pipette.csv", "pipette.xdmf", "pipette.h5", "pipette_shapes.png"}
+    assert {p.name for p in tmp_path.iterdir()} == done
+    failed = _main(capsys, base + ["--max-iterations", "1", "--dt-min", "0.9"])
+    assert failed[0] == 1 and failed[2].startswith("dolfinx_cell: run failed: ")
+    names = {p.name for p in tmp_path.iterdir()}
+    assert done <= names and "pipette.partial.json" in names
+    partial = json.loads((tmp_path / "pipette.partial.json").read_text())
+    assert partial["stopped"].startswith("failed at t=")
+    # the earlier complete run: t = 0 before and after the load jump, t = 1, t = 2
+    assert len(json.loads((tmp_path / "pipette.json").read_text())["series"]) == 4
+    assert _main(capsys, base)[0] == 0
+    assert {p.name for p in tmp_path.iterdir()} == done
+
+
+def _wait_for(path: Path, timeout: float = 120.0) -> None:
+    t0 = time.monotonic()
+    while not path.exists():
+        assert time.monotonic() - t0 < timeout, f"{path} did not appear"
+        time.sleep(0.2)
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_sigterm_keeps_readable_partial_output(tmp_path, ranks):
+    """SIGTERM in the middle of a long run: every rank stops after the step it is in,
+    the XDMF/HDF5 pair is closed and readable, and the JSON/CSV hold the steps so far."""
+    out = tmp_path / "X"
+    cmd = [sys.executable, "-m", "dolfinx_cell", "pipette", "--model", "temporal", "--dt",
+           "0.01", "--h", "0.3", "--h-surface", "0.15", "--out", str(out)]
+    if ranks > 1:
+        cmd = ["mpiexec", "-n", str(ranks)] + cmd
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    _wait_for(out / "pipette.partial.h5")
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    if ranks == 1:
+        assert proc.returncode == 143
+    lines = [ln for ln in err.splitlines() if ln.startswith("dolfinx_cell:")]
+    assert len(lines) == 1 and "interrupted by SIGTERM at t=" in lines[0], err[-2000:]
+    assert "Traceback" not in err
+    ET.parse(out / "pipette.partial.xdmf")
+    with h5py.File(out / "pipette.partial.h5", "r") as h5:
+        frames = len(h5["/Function/displacement"])
+    data = json.loads((out / "pipette.partial.json").read_text())
+    assert data["stopped"].startswith("interrupted by SIGTERM at t=")
+    rows = (out / "pipette.partial.csv").read_text().strip().splitlines()
+    assert len(rows) == len(data["series"]) + 1  # a header, then one row per observation
+    assert frames == len({row["t"] for row in data["series"]}) >= 2  # one frame per time
+    assert not (out / "pipette.json").exists()
+
+
+def test_closed_stdout_ends_quietly(tmp_path):
+    cmd = [sys.executable, "-m", "dolfinx_cell", "block", "--dt", "0.01", "--t-end", "30",
+           "--json", "--series"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    assert proc.stdout is not None
+    proc.stdout.read(10)
+    proc.stdout.close()
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode in (0, 141) and err.decode().strip() == ""
+
+
+def test_no_compiler_noise_on_a_cold_cache(tmp_path):
+    """A fresh JIT cache compiles every form; none of the compiler's lines reach stderr."""
+    cmd = [sys.executable, "-m", "dolfinx_cell", "block", "--dt", "1", "--t-end", "2"]
+    r = subprocess.run(cmd, cwd=tmp_path, env=_env(XDG_CACHE_HOME=str(tmp_path / "cache")),
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stderr.strip() == "", r.stderr[-2000:]
+
+
+# ------------------------------------------------------------------------------ fuzz
+QUICK = {
+    "sphere": ["--h", "0.5", "--h-surface", "none", "--degree", "1", "--order", "1"],
+    "block": ["--dt", "1", "--t-end", "3"],
+    "stretcher": ["--h", "0.5", "--degree", "1", "--dt", "0.5", "--t-load", "0.5",
+                  "--t-end", "1"],
+    "pipette": ["--t-hold", "1", "--dt", "0.5", "--h", "0.4", "--h-surface", "0.2",
+                "--degree", "1"],
+}
+HOSTILE = ["0", "-0", "1e-300", "-1e-300", "1e300", "-1e300", "nan", "inf", "-inf", "-1",
+           "-2.5", "1e13", "abc", "", "none", "3,x", "1,2", "2"]
+
+
+def _cases(n: int) -> list[tuple[str, str, str]]:
+    rng = random.Random(20261215)
+    options = {s: [f"--{f.name.replace('_', '-')}"
+                   for f in fields(importlib.import_module(cli.SCENES[s][0]).Params)]
+               for s in QUICK}
+    options["pipette"] = [o if o != "--half-angle-deg" else "--half-angle"
+                          for o in options["pipette"]]
+    out = []
+    for _ in range(n):
+        scene = rng.choice(sorted(QUICK))
+        out.append((scene, rng.choice(options[scene]), rng.choice(HOSTILE)))
+    return out
+
+
+def _not_standard(constant: str) -> None:
+    raise AssertionError(f"{constant} in the JSON output")
+
+
+@pytest.mark.slow
+def test_fuzz_every_option_keeps_the_promise(capsys):
+    """Hostile values for random options of every subcommand (fixed seed): the input is
+    refused in one line naming the option, or the run ends with finite, standard JSON,
+    or a solver failure in one line."""
+    kept = refused = failed = 0
+    for scene, option, value in _cases(200):
+        argv = [scene, *QUICK[scene], f"{option}={value}", "--json"]
+        try:
+            status, stdout, stderr = _main(capsys, argv)
+        except BaseException as exc:  # a traceback breaks the promise: say which case
+            raise AssertionError(f"{argv}: {type(exc).__name__}: {exc}") from exc
+        lines = stderr.strip().splitlines()
+        name = option[2:].replace("-", "_")
+        if status == 2:
+            refused += 1
+            assert stdout == "" and len(lines) == 1, (argv, stderr)
+            assert lines[0].startswith("dolfinx_cell: error: ") and (
+                name in lines[0] or option in lines[0]), (argv, stderr)
+        elif status == 0:
+            kept += 1
+            json.loads(stdout, parse_constant=_not_standard)
+        else:
+            failed += 1
+            assert status == 1 and lines and lines[-1].startswith(
+                ("dolfinx_cell: run failed: ", "dolfinx_cell: stopped: ")), (argv, stderr)
+    assert refused + kept + failed == 200 and refused > 100
+    print(f"fuzz: {refused} refused, {kept} ran, {failed} failed in one line")
