@@ -153,10 +153,15 @@ def test_sigterm_keeps_readable_partial_output(tmp_path, ranks):
     time.sleep(2.0)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
+    lines = [ln for ln in err.splitlines() if ln.startswith("dolfinx_cell:")]
     if ranks == 1:
         assert proc.returncode == 143
-    lines = [ln for ln in err.splitlines() if ln.startswith("dolfinx_cell:")]
-    assert len(lines) == 1 and "interrupted by SIGTERM at t=" in lines[0], err[-2000:]
+        assert len(lines) == 1 and "interrupted by SIGTERM at t=" in lines[0], err[-2000:]
+    else:
+        # Open MPI 4's mpiexec forwards SIGTERM and waits; Open MPI 5's kills the ranks
+        # about 0.5 s later and may drop their last stderr line. The files below are
+        # written first and must be complete either way; a line, if any, comes once.
+        assert len(lines) <= 1 and all("interrupted by SIGTERM at t=" in ln for ln in lines)
     assert "Traceback" not in err
     ET.parse(out / "pipette.partial.xdmf")
     with h5py.File(out / "pipette.partial.h5", "r") as h5:
