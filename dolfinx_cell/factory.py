@@ -67,7 +67,7 @@ def simulation_class(scene: Scene) -> type:
 
 
 def make_simulation(scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None) -> Any:
-    """Build the simulation of ``scene`` (which validates the scene before any mesh).
+    """Build the simulation of ``scene`` (validated when it was built).
 
     Args:
         scene: the experiment description.

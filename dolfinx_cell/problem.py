@@ -65,7 +65,6 @@ class Simulation:
     formulation = "displacement"  # the Discretization.formulation this class solves
 
     def __init__(self, scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
-        scene.validate()
         if scene.discretization.formulation != self.formulation:
             raise ValueError(
                 f"formulation={scene.discretization.formulation!r} is not solved by "

@@ -23,10 +23,13 @@ from .loads import NormalTraction, Symmetry
 from .materials import GeneralizedMaxwell
 from .meshes import MeshSpec
 
-__all__ = ["ContactSettings", "Discretization", "Geometry", "Outputs", "Scene", "TimeGrid"]
+__all__ = ["MAX_STEPS", "ContactSettings", "Discretization", "Geometry", "Outputs", "Scene",
+           "TimeGrid"]
 
 UNITS = ("nondimensional", "physical")
 CONTACT_METHODS = ("lagrange", "penalty")
+#: the most steps a time grid may have (a run of a million steps is hours, not a typo)
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,10 @@ class TimeGrid:
             raise ValueError(f"dt must be > 0, got dt={self.dt}")
         if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
             raise ValueError(f"t_end must be >= dt={self.dt}, got t_end={self.t_end}")
+        steps = self.t_end / self.dt
+        if steps > MAX_STEPS:
+            raise ValueError(f"dt={self.dt:g} and t_end={self.t_end:g} make {steps:.3g} steps, "
+                             f"more than the limit {MAX_STEPS:.0e}: choose a larger dt")
         n = self.grade_after_jumps
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
             raise ValueError(f"grade_after_jumps must be an integer >= 0, got "
@@ -206,8 +213,12 @@ class Scene:
     outputs: Outputs = Outputs()  # what to record
     units: str = "nondimensional"  # nondimensional | physical (µm, s, Pa)
 
+    def __post_init__(self) -> None:
+        self.validate()
+
     def validate(self) -> None:
-        """Check everything that can be checked before a mesh is built.
+        """Check everything that can be checked before a mesh is built (done once, when
+        the scene is built).
 
         Raises:
             ValueError: naming the offending field and its value.

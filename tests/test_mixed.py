@@ -53,8 +53,7 @@ def test_mixed_rejects_viscoelastic_and_p1(body):
                             "time": TimeGrid(1.0, 0.5)})
     with pytest.raises(ValueError, match="elastic materials only"):
         MixedSimulation(visco, body=body)
-    p1 = sc.__class__(**{**sc.__dict__, "discretization": Discretization(1, formulation="mixed")})
-    with pytest.raises(ValueError, match="degree >= 2"):
-        MixedSimulation(p1, body=body)
+    with pytest.raises(ValueError, match="degree >= 2"):  # refused when the scene is built
+        sc.__class__(**{**sc.__dict__, "discretization": Discretization(1, formulation="mixed")})
     with pytest.raises(ValueError, match="not solved by Simulation"):
         Simulation(sc, body=body)

@@ -66,6 +66,21 @@ BAD = [
     (["sphere", "--n", "two"], "--n"),
     (["stretcher", "--profile", "cubic"], "cubic"),
     (["pipette", "--half-angle", "50"], "half_angle"),
+    (["pipette", "--half-angle", "1e-9"], "half_angle"),
+    (["pipette", "--contact", "penalty", "--penalty-factor", "1e-12"], "penalty_factor"),
+    (["sphere", "--sigma0", "0"], "sigma0"),
+    (["pipette", "--out", ""], "--out"),
+    (["sphere", "--sigma0", "inf"], "sigma0"),
+    (["sphere", "--sigma0", "-inf"], "sigma0"),
+    (["sphere", "--sigma0", "1e308"], "sigma0"),
+    (["sphere", "--n", "1e21"], "--n"),
+    (["block", "--dt", "1e-9", "--t-end", "1"], "steps"),
+    (["block", "--t-end", "1e12"], "steps"),
+    (["stretcher", "--vm-time", "0.033"], "vm_time"),
+    (["stretcher", "--xdmf-times", "0.033"], "xdmf_times"),
+    (["stretcher", "--xdmf-times", ","], "xdmf_times"),
+    (["stretcher", "--radius", "1e300"], "radius"),
+    (["stretcher", "--radius", "1e-300"], "radius"),
 ]
 
 
@@ -129,6 +144,24 @@ def test_run_files_one_set_per_folder(capsys, tmp_path):
     assert len(json.loads((tmp_path / "pipette.json").read_text())["series"]) == 4
     assert _main(capsys, base)[0] == 0
     assert {p.name for p in tmp_path.iterdir()} == done
+    _assert_finite_h5(tmp_path / "pipette.h5")
+
+
+def _assert_finite_h5(path: Path) -> None:
+    """Every value of every field at every time in an XDMF's HDF5 file is finite."""
+    import numpy as np
+
+    with h5py.File(path, "r") as h5:
+        for name in h5["/Function"]:
+            for step in h5[f"/Function/{name}"]:
+                assert np.all(np.isfinite(h5[f"/Function/{name}/{step}"][...])), (name, step)
+
+
+def test_stretcher_fields_are_finite(capsys, tmp_path):
+    """The stretcher writes von Mises and k, η1, η2 at three times, axis nodes included."""
+    argv = ["stretcher", *QUICK["stretcher"], "--out", str(tmp_path)]
+    assert _main(capsys, argv)[0] == 0
+    _assert_finite_h5(tmp_path / "stretcher.h5")
 
 
 def _wait_for(path: Path, timeout: float = 120.0) -> None:

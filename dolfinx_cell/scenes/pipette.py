@@ -68,7 +68,7 @@ class PipetteParams:
     sizes are fractions of the radius R, as in every scene). Validated when built."""
 
     radius: float = 4.0  # cell radius R (µm)
-    half_angle_deg: float = 2.0  # taper half-angle α (degrees), in (0, 45)
+    half_angle_deg: float = 2.0  # taper half-angle α (degrees), in [0.1, 45)
     entry_radius: float | None = None  # taper radius at its entry (µm); None: = radius
     E: float = 30.3  # Kelvin–Voigt spring (Pa)
     eta: float = 407.8  # Kelvin–Voigt dashpot (Pa·s)
@@ -81,7 +81,7 @@ class PipetteParams:
     drop_E: float = 0.5  # temporal model: relative drop of E
     drop_eta: float = 0.35  # temporal model: relative drop of η
     contact: str = choice("lagrange", CONTACT_METHODS)  # contact by multipliers or penalty
-    penalty_factor: float = 1e3  # penalty factor β (κ = β E / (h_surface R)), in (0, 1e12]
+    penalty_factor: float = 1e3  # penalty factor β (κ = β E / (h_surface R)), in [1, 1e8]
     h: float = 0.2  # interior mesh size / R
     h_surface: float = 0.1  # mesh size at the cell surface / R
     degree: int = 2  # Lagrange degree
@@ -109,11 +109,13 @@ class PipetteParams:
         for name in ("radius", "E", "eta", "t_hold", "tau", "h", "h_surface", "dt", "dt_min",
                      "penalty_factor", "strain_limit"):
             pos(name)
-        if self.penalty_factor > 1e12:  # beyond it κ swamps K in double precision
-            raise ValueError(f"penalty_factor must lie in (0, 1e12], got "
+        if not 1.0 <= self.penalty_factor <= 1e8:  # below: it does not hold the cell;
+            # above: κ swamps the stiffness in double precision
+            raise ValueError(f"penalty_factor must lie in [1, 1e8], got "
                              f"penalty_factor={self.penalty_factor}")
-        if not 0.0 < self.half_angle_deg < 45.0:
-            raise ValueError(f"half_angle must lie in (0, 45) degrees, got {self.half_angle_deg}")
+        if not 0.1 <= self.half_angle_deg < 45.0:  # below 0.1° the apex is 2000 R away
+            raise ValueError(f"half_angle must lie in [0.1, 45) degrees, got "
+                             f"half_angle={self.half_angle_deg}")
         if self.entry_radius is not None and self.entry_radius < self.radius:
             raise ValueError(f"entry_radius={self.entry_radius} is smaller than the cell radius "
                              f"{self.radius}: the cell cannot start at first contact")

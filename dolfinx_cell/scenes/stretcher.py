@@ -147,13 +147,25 @@ class StretcherParams:
                     math.isfinite(v) and v > 0 for v in self.nucleus_material):
                 raise ValueError("nucleus_material must be three positive numbers (k, eta1, eta2), "
                                  f"got nucleus_material={self.nucleus_material}")
-        for name in ("vm_time",):
-            v = getattr(self, name)
-            if v is not None and not 0 <= v <= self.t_end:
-                raise ValueError(f"{name} must lie in [0, t_end={self.t_end}], got {name}={v}")
+        if self.vm_time is not None:
+            self._check_instant("vm_time", self.vm_time)
+        if self.xdmf_times is not None and not self.xdmf_times:
+            raise ValueError("xdmf_times must list at least one time, got none")
         for v in self.xdmf_times or ():
-            if not 0 <= v <= self.t_end:
-                raise ValueError(f"xdmf_times must lie in [0, t_end={self.t_end}], got {v}")
+            self._check_instant("xdmf_times", v)
+
+    def _check_instant(self, name: str, v: float) -> None:
+        """``v`` must be a time the grid visits: a multiple of dt or a breakpoint."""
+        if not 0 <= v <= self.t_end:
+            raise ValueError(f"{name} must lie in [0, t_end={self.t_end}], got {name}={v}")
+        remodel = PARAMETER_SETS[self.params]["remodel"]
+        breaks = {0.0, self.t_load, self.t_end} | (
+            {remodel[2], remodel[2] + remodel[3]} if remodel else set())
+        k = round(v / self.dt)
+        if abs(v - k * self.dt) > 1e-9 * self.dt and all(abs(v - b) > 1e-9 * self.dt
+                                                          for b in breaks):
+            raise ValueError(f"{name} must be a time of the grid (a multiple of dt={self.dt:g} "
+                             f"or one of {sorted(breaks)}), got {name}={v}")
 
     @property
     def rho_c(self) -> float:
