@@ -12,12 +12,15 @@ nothing special                        :class:`~dolfinx_cell.problem.Simulation`
                                        (adds the mass matrix)
 ``discretization.formulation="mixed"`` :class:`~dolfinx_cell.mixed.MixedSimulation`
                                        (Taylor–Hood u–p, elastic laws)
+``kinematics="finite-strain"``         :class:`~dolfinx_cell.nonlinear.NonlinearSimulation`
+                                       (total Lagrangian, Newton in every step)
 obstacles, ``contact.method="lagrange"`` :class:`~dolfinx_cell.contact.ContactSimulation`
 obstacles, ``contact.method="penalty"``  :class:`~dolfinx_cell.penalty.PenaltySimulation`
 =====================================  ==================================================
 
-Combinations that no solver implements (inertia with contact, mixed elements with inertia
-or contact) are refused with a one-line ValueError before any mesh is built.
+Combinations that no solver implements yet (inertia with contact, mixed elements with
+inertia or contact, finite strain with inertia, contact or mixed elements) are refused
+with a one-line ValueError before any mesh is built.
 """
 
 from __future__ import annotations
@@ -40,8 +43,11 @@ def simulation_class(scene: Scene) -> type:
     mixed = scene.discretization.formulation == "mixed"
     inertia = scene.density > 0
     contact = bool(scene.obstacles)
+    finite = scene.discretization.kinematics != "small-strain"
     effects = [name for name, on in (("inertia", inertia), ("contact", contact),
-                                     ("the mixed formulation", mixed)) if on]
+                                     ("the mixed formulation", mixed),
+                                     (f"{scene.discretization.kinematics} kinematics", finite))
+               if on]
     if len(effects) > 1:
         raise ValueError(f"scene {scene.name!r}: {' with '.join(effects)} is not implemented "
                          "(choose one)")
@@ -53,6 +59,10 @@ def simulation_class(scene: Scene) -> type:
         from .mixed import MixedSimulation
 
         return MixedSimulation
+    if finite:
+        from .nonlinear import NonlinearSimulation
+
+        return NonlinearSimulation
     if contact:
         if scene.contact is not None and scene.contact.method == "penalty":
             from .penalty import PenaltySimulation

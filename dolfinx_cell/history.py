@@ -131,6 +131,16 @@ class MaxwellHistory:
         if self.needs_older:
             self.E_older_coef = _Scalar(rule, uniform, "E_older")
         self.bdf_order = 0  # order of the last dashpot rate formula (1 or 2; 0: none)
+        # finite strain keeps the springs and the dashpot apart (the dashpot's stress is
+        # objective, not a multiple of the spring law): E∞ + Σ g_j E_j, Σ g_j E_j, η∞ and
+        # the rate formula ε̇ ≈ a (ε − εⁿ) + c (εⁿ⁻¹ − εⁿ)
+        self.split = not kin.linear
+        if self.split:
+            self.E_spring_coef = _Scalar(rule, uniform, "E_spring")
+            self.E_branch_coef = _Scalar(rule, uniform, "E_branch")
+            self.eta_coef = _Scalar(rule, uniform, "eta")
+            self.rate_a = fem.Constant(rule.mesh, PETSc.ScalarType(0.0))
+            self.rate_c = fem.Constant(rule.mesh, PETSc.ScalarType(0.0))
         # Internal variables exist only for Maxwell branches.
         self.h = [rule.field((4,), f"h_{j}") for j in range(self._nb)]
         self.h_pred = rule.field((4,), "h_pred") if self._nb else None
@@ -210,12 +220,18 @@ class MaxwellHistory:
             self._decay.append(decay[:, None])
             self._gmu.append((g * mu_j)[:, None])
             E_rate = E_rate + g * mu_j
+        if self.split:
+            self.E_branch_coef.set(E_rate)
+            self.E_spring_coef.set(E_eff + E_rate)
         if m.has_dashpot:
             if dt <= 0.0:
                 raise ValueError("a dashpot cannot take a zero-length step (it is rigid)")
             eta = s["eta_inf"](t_new)
             E_rate = E_rate + eta * a_rate
             self.E_older_coef.set(eta * c_rate)
+            if self.split:
+                self.eta_coef.set(eta)
+                self.rate_a.value, self.rate_c.value = a_rate, c_rate
         E_eff = E_eff + E_rate
         old = self.E_eff_coef.current
         changed = old is None or old.shape != E_eff.shape or not np.array_equal(old, E_eff)
@@ -262,14 +278,13 @@ class MaxwellHistory:
         return out
 
     def update(self, u: Any, u_old: Any) -> None:
-        """h_j ← e^{-x_j} h_j + g_j µ_j D(1, ν)(ε(u) − ε(u_old)), pointwise."""
+        """h_j ← e^{-x_j} h_j + g_j E_j ΔS₁, pointwise, with ΔS₁ the unit-modulus stress
+        increment of the kinematics (small strain: D(1, ν)(ε(u) − ε(u_old)))."""
         if not self._nb:
             return
         if self._dstress is None:  # compiled once, evaluated every step into one buffer
-            de = self.kin.strain(u) - self.kin.strain(u_old)
-            self._dstress = compat.compile_expression(
-                self.kin.to_vector(elastic_stress(de, 1.0, self.material.nu)), self.rule.points
-            )
+            ds = self.kin.stress_increment(u, u_old, self.material.nu)
+            self._dstress = compat.compile_expression(self.kin.to_vector(ds), self.rule.points)
             self._eval_ds, buf = compat.expression_evaluator(
                 self._dstress, self.rule.mesh, self._cells)
             self._ds = buf.reshape(-1, 4)  # a view of the buffer
@@ -296,24 +311,28 @@ class MaxwellHistory:
             raise ValueError(f"unknown internal variable {name!r}; the material has {names}")
         return self.h[names.index(name)]
 
-    def spring_stress(self, u: Any) -> Any:
+    def spring_stress(self, u: Any, kin: Kinematics | None = None) -> Any:
         """The stress carried by the springs: σ∞ + w Σ h_j, with w = 1 + a/b for a law
-        whose ``spring_ratio`` is (a, b) (the 3pF's spring, see observables), else w = 1."""
+        whose ``spring_ratio`` is (a, b) (the 3pF's spring, see observables), else w = 1;
+        in the stress measure of ``kin`` (default: the history's own kinematics)."""
+        kin = self.kin if kin is None else kin
         ratio = self.material.spring_ratio
         if ratio is None:
-            return self.total_stress(u)
+            return self.total_stress(u, kin)
         a, b = (as_field(v).build(self.ctx) for v in ratio)
-        out = sum((self.kin.to_tensor(hj.function) for hj in self.h[1:]),
-                  self.kin.to_tensor(self.h[0].function)) * (1.0 + a / b)
+        out = sum((kin.to_tensor(hj.function) for hj in self.h[1:]),
+                  kin.to_tensor(self.h[0].function)) * (1.0 + a / b)
         if not is_zero(self.material.E_inf):
             E_inf = self._fields["E_inf"].build(self.ctx)
-            out = out + elastic_stress(self.kin.strain(u), E_inf, self.material.nu)
+            out = out + kin.stress(u, E_inf, self.material.nu)
         return out
 
-    def total_stress(self, u: Any) -> Any:
-        """σ∞ + Σ h_j as a UFL tensor (the dashpot's rate stress is not stored)."""
+    def total_stress(self, u: Any, kin: Kinematics | None = None) -> Any:
+        """σ∞ + Σ h_j as a UFL tensor (the dashpot's rate stress is not stored), in the
+        stress measure of ``kin`` (default: the history's own kinematics)."""
+        kin = self.kin if kin is None else kin
         E_inf = self._fields["E_inf"].build(self.ctx)
-        out = elastic_stress(self.kin.strain(u), E_inf, self.material.nu)
+        out = kin.stress(u, E_inf, self.material.nu)
         for hj in self.h:
-            out = out + self.kin.to_tensor(hj.function)
+            out = out + kin.to_tensor(hj.function)
         return out

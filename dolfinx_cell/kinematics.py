@@ -22,8 +22,11 @@ import ufl
 from mpi4py import MPI
 from ufl.algorithms.analysis import extract_arguments
 
+from .hyperelastic import HyperelasticLaw, NeoHookean, unit_stress
+
 __all__ = [
     "KINEMATICS",
+    "AxisymmetricFiniteStrain",
     "AxisymmetricSmallStrain",
     "Kinematics",
     "make_kinematics",
@@ -52,25 +55,42 @@ class Kinematics(Protocol):
     def to_tensor(self, v: Any) -> Any:
         """4-vector (rr, zz, θθ, rz) -> symmetric 3x3 tensor."""
 
+    linear: bool  # the balance is linear in u (one factorization per step matrix)
+
+    def variation(self, u: Any, v: Any) -> Any:
+        """The strain's variation in the direction ``v`` at ``u`` (for the virtual work)."""
+
+    def stress(self, u: Any, modulus: Any, nu: Any) -> Any:
+        """The elastic stress of a part of Young's(-type) modulus ``modulus`` at ``u``, in
+        the stress measure work-conjugate to :meth:`strain`."""
+
+    def stress_increment(self, u: Any, u_old: Any, nu: Any) -> Any:
+        """stress(u, 1, ν) − stress(u_old, 1, ν): what a Maxwell branch's recursion adds."""
+
+    def cauchy(self, S: Any, u: Any) -> Any:
+        """The Cauchy stress of a stress ``S`` in this measure (for output)."""
+
 
 class AxisymmetricSmallStrain:
     """Linearised axisymmetric kinematics on a mesh in the (r, z) half-plane."""
 
     name = "small-strain"
+    linear = True
 
-    def __init__(self, mesh: Any):
+    def __init__(self, mesh: Any, axis_limit: bool = False):
         self.mesh = mesh
         self.x = ufl.SpatialCoordinate(mesh)
+        self.axis_limit = axis_limit
         # points closer to the axis than this are on it (round-off of the mesh coordinates)
         extent = float(np.max(np.abs(mesh.geometry.x[:, :2]), initial=0.0))
         self.axis_tol = 1e-12 * mesh.comm.allreduce(extent, op=MPI.MAX)
 
     def hoop(self, u: Any) -> Any:
-        """u_r / r; for a field (not a test or trial function) with its limit ∂u_r/∂r on
-        the axis (where u_r = 0), so that fields evaluated at axis nodes (von Mises in
-        the XDMF output) stay finite. Quadrature points never lie on the axis, so the
-        forms' values are u_r / r either way."""
-        if extract_arguments(u):
+        """u_r / r. With ``axis_limit`` (the kinematics of output fields), for a field
+        (not a test or trial function) its limit ∂u_r/∂r on the axis, where u_r = 0, so
+        that fields evaluated at axis nodes (von Mises in the XDMF output) stay finite.
+        The forms use u_r / r: their quadrature points never lie on the axis."""
+        if not self.axis_limit or extract_arguments(u):
             return u[0] / self.x[0]
         return ufl.conditional(ufl.gt(self.x[0], self.axis_tol), u[0] / self.x[0],
                                ufl.grad(u)[0, 0])
@@ -90,6 +110,24 @@ class AxisymmetricSmallStrain:
         return ufl.as_tensor([[1.0 + g[0, 0], g[0, 1], 0.0], [g[1, 0], 1.0 + g[1, 1], 0.0],
                               [0.0, 0.0, 1.0 + self.hoop(u)]])
 
+    def displacement_gradient(self, u: Any) -> Any:
+        """∇u as a 3x3 tensor with the hoop component u_r/r (F − I, written without I)."""
+        g = ufl.grad(u)
+        return ufl.as_tensor([[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0],
+                              [0.0, 0.0, self.hoop(u)]])
+
+    def variation(self, u: Any, v: Any) -> Any:
+        return self.strain(v)
+
+    def stress(self, u: Any, modulus: Any, nu: Any) -> Any:
+        return elastic_stress(self.strain(u), modulus, nu)
+
+    def stress_increment(self, u: Any, u_old: Any, nu: Any) -> Any:
+        return elastic_stress(self.strain(u) - self.strain(u_old), 1.0, nu)
+
+    def cauchy(self, S: Any, u: Any) -> Any:
+        return S
+
     @staticmethod
     def to_vector(t: Any) -> Any:
         return ufl.as_vector([t[0, 0], t[1, 1], t[2, 2], t[0, 1]])
@@ -99,15 +137,67 @@ class AxisymmetricSmallStrain:
         return ufl.as_tensor([[v[0], v[3], 0.0], [v[3], v[1], 0.0], [0.0, 0.0, v[2]]])
 
 
+class AxisymmetricFiniteStrain(AxisymmetricSmallStrain):
+    """Total-Lagrangian axisymmetric kinematics: F = I + ∇u with F_θθ = 1 + u_r/R.
+
+    Integrals are over the reference configuration with the weight 2πR. The strain is
+    Green–Lagrange, E = ½(FᵀF − I); the stress is the second Piola–Kirchhoff S of the
+    hyperelastic base law per unit modulus (:mod:`dolfinx_cell.hyperelastic`), so a part
+    of modulus E carries E·S₁(C); the virtual work is ∫ S : δE 2πR dX with
+    δE = ½(δFᵀF + FᵀδF). Every Maxwell branch's internal variable is a PK2 stress
+    (rr, zz, θθ, rz), updated by the same recursion with S₁ in place of D(1, ν) ε. As
+    u → 0 every expression tends to its small-strain counterpart.
+    """
+
+    name = "finite-strain"
+    linear = False
+
+    def __init__(self, mesh: Any, axis_limit: bool = False,
+                 law: HyperelasticLaw | None = None):
+        super().__init__(mesh, axis_limit)
+        self.law: HyperelasticLaw = law if law is not None else NeoHookean()
+
+    def strain(self, u: Any) -> Any:
+        F = self.deformation_gradient(u)
+        return 0.5 * (F.T * F - ufl.Identity(3))
+
+    def variation(self, u: Any, v: Any) -> Any:
+        F = self.deformation_gradient(u)
+        dF = self.displacement_gradient(v)
+        return 0.5 * (dF.T * F + F.T * dF)
+
+    def stress(self, u: Any, modulus: Any, nu: Any) -> Any:
+        F = self.deformation_gradient(u)
+        return modulus * unit_stress(self.law, F.T * F, nu)
+
+    def stress_increment(self, u: Any, u_old: Any, nu: Any) -> Any:
+        return self.stress(u, 1.0, nu) - self.stress(u_old, 1.0, nu)
+
+    def cauchy(self, S: Any, u: Any) -> Any:
+        F = self.deformation_gradient(u)
+        return F * S * F.T / ufl.det(F)
+
+    def nanson(self, u: Any, n: Any) -> Any:
+        """J F⁻ᵀ N in (r, z): the current area-weighted normal of a reference normal N
+        (a follower load's direction and area change)."""
+        F = self.deformation_gradient(u)
+        cof = ufl.det(F) * ufl.inv(F).T
+        N = ufl.as_vector([n[0], n[1], 0.0])
+        m = cof * N
+        return ufl.as_vector([m[0], m[1]])
+
+
 #: name -> class of every kinematic description a scene can choose
-KINEMATICS: dict[str, type] = {"small-strain": AxisymmetricSmallStrain}
+KINEMATICS: dict[str, type] = {"small-strain": AxisymmetricSmallStrain,
+                               "finite-strain": AxisymmetricFiniteStrain}
 
 
-def make_kinematics(name: str, mesh: Any) -> Kinematics:
-    """The kinematics ``name`` (a key of :data:`KINEMATICS`) on ``mesh``."""
+def make_kinematics(name: str, mesh: Any, axis_limit: bool = False) -> Kinematics:
+    """The kinematics ``name`` (a key of :data:`KINEMATICS`) on ``mesh``; ``axis_limit``
+    for output fields evaluated at nodes (see :meth:`AxisymmetricSmallStrain.hoop`)."""
     if name not in KINEMATICS:
         raise ValueError(f"kinematics must be one of {tuple(KINEMATICS)}, got kinematics={name!r}")
-    return KINEMATICS[name](mesh)
+    return KINEMATICS[name](mesh, axis_limit)
 
 
 def elastic_stress(eps: Any, modulus: Any, nu: Any) -> Any:

@@ -92,6 +92,8 @@ class Simulation:
         sc, msh = self.scene, self.mesh
         disc = sc.discretization
         self.kin: Kinematics = make_kinematics(disc.kinematics, msh)
+        # the same kinematics for output fields evaluated at nodes (finite on the axis)
+        self.kin_output: Kinematics = make_kinematics(disc.kinematics, msh, axis_limit=True)
         self.rule = QuadratureRule(msh, disc.qdeg)
         self.dx = self.rule.measure()
         self.ds = ufl.Measure("ds", domain=msh, subdomain_data=self.body.facet_tags,
@@ -283,14 +285,17 @@ class Simulation:
         return compat.eval_points(self.u, np.asarray(points, dtype=float), self._tree)
 
     def stress(self) -> Any:
-        """UFL expression of the total stress tensor at the current state (elastic part
-        plus internal variables; the dashpot's instantaneous stress is not included)."""
-        return self.history.total_stress(self.u)
+        """UFL expression of the total Cauchy stress tensor at the current state (elastic
+        part plus internal variables; the dashpot's instantaneous stress is not included),
+        finite at axis nodes."""
+        k = self.kin_output
+        return k.cauchy(self.history.total_stress(self.u, k), self.u)
 
     def spring_stress(self) -> Any:
-        """UFL tensor of the stress carried by the springs (see
-        :mod:`dolfinx_cell.observables`)."""
-        return self.history.spring_stress(self.u)
+        """UFL tensor of the Cauchy stress carried by the springs (see
+        :mod:`dolfinx_cell.observables`), finite at axis nodes."""
+        k = self.kin_output
+        return k.cauchy(self.history.spring_stress(self.u, k), self.u)
 
     def boundary_integral(self, expr: Any, boundary: str) -> float:
         """∫ expr 2πr ds over a named boundary, summed over ranks."""

@@ -137,14 +137,15 @@ def run(
         ``stopped`` set. A :class:`ValidityStop` is not raised: the record says it.
     """
     from . import io
-    from .factory import make_simulation
+    from .factory import simulation_class
     from .runfiles import RunFiles
 
+    cls = simulation_class(scene) if simulation is None else None  # refuses before files
     files = None
     if out is not None:
         files = RunFiles(io.check_writable(out, comm), scene.name, comm)
     t_start = _time.perf_counter()
-    sim = simulation if simulation is not None else make_simulation(scene, comm, body)
+    sim = simulation if cls is None else cls(scene, comm, body)
     rec = Record(scene.name, simulation=sim)
     for obs in observers:
         start = getattr(obs, "start", None)

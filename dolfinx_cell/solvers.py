@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import numpy as np
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
@@ -19,7 +20,7 @@ from petsc4py import PETSc
 from . import compat
 from .errors import SolverError
 
-__all__ = ["Counters", "LinearSolver", "SolverError", "lu_solver_type"]
+__all__ = ["Counters", "LinearSolver", "NewtonSolver", "SolverError", "lu_solver_type"]
 
 
 @dataclass
@@ -150,3 +151,108 @@ class LinearSolver:
         self.ksp.destroy()
         self.A.destroy()
         self.b.destroy()
+
+
+class NewtonSolver:
+    """Newton's method for a nonlinear residual F(u; v) = 0 with its UFL Jacobian.
+
+    Each iteration assembles the Jacobian and the residual, factorizes (LU, as
+    :class:`LinearSolver`) and updates u ← u + δu. Converged when the residual norm falls
+    below ``rtol`` times the step's initial residual or below ``atol_rel`` times the
+    largest initial residual met so far (the size of the loads), or when an update is
+    below ``utol`` times u (Newton converges quadratically, so the remaining error is of
+    the order of its square; this is the test that ends an iteration whose residual sits
+    at the round-off floor of the stress, e.g. a hyperelastic law at tiny strains). No
+    convergence in ``max_iterations`` is a :class:`SolverError` naming the residuals. The
+    Dirichlet conditions are homogeneous, so δu vanishes on them.
+
+    Args:
+        F: the residual form (linear in the test function).
+        J: its Jacobian form (``ufl.derivative(F, u, du)``).
+        u: the unknown Function (the initial guess on entry).
+        bcs: homogeneous Dirichlet conditions.
+        counters: work counters (assemblies, factorizations, Newton iterations).
+        prefix: PETSc options prefix of the KSP.
+    """
+
+    def __init__(self, F: Any, J: Any, u: Any, bcs: list, counters: Counters, prefix: str,
+                 rtol: float = 1e-10, atol_rel: float = 1e-12, utol: float = 1e-10,
+                 max_iterations: int = 25):
+        self.F, self.J = fem.form(F), fem.form(J)
+        self.u, self.bcs, self.counters = u, bcs, counters
+        self.rtol, self.atol_rel, self.utol = rtol, atol_rel, utol
+        self.max_iterations = max_iterations
+        self.A = fem_petsc.create_matrix(self.J)
+        self.b = fem_petsc.create_vector(self.F)
+        self.du = self.A.createVecRight()
+        self.ksp = PETSc.KSP().create(u.function_space.mesh.comm)
+        self.ksp.setOptionsPrefix(prefix)
+        self.ksp.setOperators(self.A)
+        self.ksp.setType("preonly")
+        pc = self.ksp.getPC()
+        pc.setType("lu")
+        pc.setFactorSolverType(lu_solver_type())
+        self.ksp.setFromOptions()
+        self.scale = 0.0  # the largest initial residual met so far
+        self.residuals: list[float] = []  # the residual norms of the last solve
+
+    def mark_matrix_changed(self) -> None:
+        """The Jacobian is assembled in every iteration anyway."""
+
+    def assemble_matrix(self) -> None:
+        """Assemble the Jacobian at the current u (identity rows at constrained dofs)."""
+        self.A.zeroEntries()
+        fem_petsc.assemble_matrix(self.A, self.J, bcs=self.bcs)
+        self.A.assemble()
+        self.counters.matrix_assemblies += 1
+
+    def assemble_rhs(self) -> Any:
+        """Assemble the residual at the current u (zero at constrained dofs)."""
+        with self.b.localForm() as loc:
+            loc.set(0.0)
+        fem_petsc.assemble_vector(self.b, self.F)
+        self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self.b, self.bcs)  # homogeneous: the update vanishes there
+        self.counters.rhs_assemblies += 1
+        return self.b
+
+    def back_substitute(self) -> None:
+        """Factorize the assembled Jacobian and apply the Newton update u ← u − J⁻¹ F."""
+        self.ksp.setOperators(self.A)
+        self.ksp.solve(self.b, self.du)
+        reason = self.ksp.getConvergedReason()
+        if reason <= 0:
+            raise SolverError(f"Newton: linear solve failed (KSP converged reason {reason})")
+        self.counters.factorizations += 1
+        self.counters.solves += 1
+        x = compat.petsc_vec(self.u)
+        x.axpy(-1.0, self.du)
+        self.u.x.scatter_forward()
+
+    def solve(self) -> int:
+        """Iterate to convergence from the current u; returns the iteration count."""
+        self.residuals = []
+        for it in range(self.max_iterations + 1):
+            res = self.assemble_rhs().norm()
+            self.residuals.append(res)
+            if not np.isfinite(res):
+                raise SolverError(f"Newton: the residual is not finite at iteration {it}")
+            if it == 0:
+                self.scale = max(self.scale, res)
+            if res <= max(self.rtol * self.residuals[0], self.atol_rel * self.scale):
+                self.counters.newton_iterations += it
+                return it
+            if it == self.max_iterations:
+                break
+            self.assemble_matrix()
+            self.back_substitute()
+            if self.du.norm() <= self.utol * compat.petsc_vec(self.u).norm():
+                self.counters.newton_iterations += it + 1
+                return it + 1
+        raise SolverError(f"Newton did not converge in {self.max_iterations} iterations "
+                          f"(residual {self.residuals[0]:.3e} -> {self.residuals[-1]:.3e})")
+
+    def destroy(self) -> None:
+        """Free the PETSc objects."""
+        for o in (self.ksp, self.A, self.b, self.du):
+            o.destroy()

@@ -41,6 +41,7 @@ from ..analytic.creep import (
     sls_creep,
 )
 from ..fields import TimeFunction, as_field, load_step, step
+from ..kinematics import KINEMATICS
 from ..loads import NormalTraction, Symmetry
 from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
 from ..meshes import MeshSpec
@@ -86,6 +87,7 @@ class BlockParams:
     h: float = 0.5  # mesh size / R
     degree: int = 1  # Lagrange degree
     grade: int = 0  # graded sub-steps after each load jump (TimeGrid.grade_after_jumps)
+    kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
 
     def __post_init__(self) -> None:
         self.validate()
@@ -170,7 +172,7 @@ def block_scene(p: BlockParams = BlockParams(), material: GeneralizedMaxwell | N
         constraints=(Symmetry("axis", 0), Symmetry("bottom", 1)),
         time=TimeGrid(p.t_end, p.dt, grade_after_jumps=p.grade),
         density=density,
-        discretization=Discretization(degree=p.degree),
+        discretization=Discretization(degree=p.degree, kinematics=p.kinematics),
         outputs=outputs,
     )
 

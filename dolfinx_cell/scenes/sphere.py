@@ -16,7 +16,7 @@ from mpi4py import MPI
 
 from .. import compat, runner
 from ..analytic.sphere import sphere_solution
-from ..kinematics import von_mises
+from ..kinematics import KINEMATICS, von_mises
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import elastic
 from ..meshes import MeshSpec
@@ -65,6 +65,7 @@ class SphereParams:
     degree: int = 3  # Lagrange degree (P3 default: see docs/validation.md)
     order: int = 2  # geometric order of the cells (2: curved surface)
     formulation: str = choice("displacement", FORMULATIONS)  # displacement | mixed (u–p)
+    kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
 
     def __post_init__(self) -> None:
         self.validate()
@@ -108,7 +109,8 @@ def sphere_scene(p: SphereParams = SphereParams(), outputs: Outputs = Outputs())
         material=elastic(p.E, p.nu),
         loads=(NormalTraction(("surface",), cos_power_profile(p.sigma0, p.n), label="σ0 cosⁿθ"),),
         constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
-        discretization=Discretization(degree=p.degree, formulation=p.formulation),
+        discretization=Discretization(degree=p.degree, formulation=p.formulation,
+                                      kinematics=p.kinematics),
         outputs=outputs,
     )
 

@@ -34,6 +34,7 @@ from mpi4py import MPI
 
 from .. import runner
 from ..fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, step
+from ..kinematics import KINEMATICS
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import GeneralizedMaxwell, fluid3
 from ..meshes import MeshSpec
@@ -97,6 +98,7 @@ class StretcherParams:
     h_surface: float | None = None  # mesh size at the surface / R (None: h)
     degree: int = 2  # Lagrange degree of the displacement
     quadrature_degree: int | None = None  # degree of dx and of the history fields (None: 2p)
+    kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
     vm_time: float | None = None  # time of the von Mises map and maximum (None: t_load)
     xdmf_times: tuple[float, ...] | None = None  # field output times (None: 0, vm_time, t_end)
 
@@ -223,7 +225,8 @@ def stretcher_scene(p: StretcherParams = StretcherParams(), outputs: Outputs | N
                               history=step(0.0, p.t_load), label="σ0 cosⁿθ"),),
         constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
         time=TimeGrid(p.t_end, p.dt),
-        discretization=Discretization(degree=p.degree, quadrature_degree=p.quadrature_degree),
+        discretization=Discretization(degree=p.degree, quadrature_degree=p.quadrature_degree,
+                                      kinematics=p.kinematics),
         outputs=outputs,
         units="physical",
     )

@@ -1,0 +1,84 @@
+"""The finite-strain (total-Lagrangian) balance, solved by Newton's method in every step.
+
+With the kinematics of :class:`~dolfinx_cell.kinematics.AxisymmetricFiniteStrain`, a step
+from t_n to t_{n+1} solves for u^{n+1}
+
+    ∫ S^{n+1} : δE(u^{n+1}; v) 2πR dX = ∫ t^{n+1}(X) (J F⁻ᵀ N) · v 2πR dS,
+
+with the second Piola–Kirchhoff stress of the generalized-Maxwell law
+
+    S^{n+1} = (E∞ + Σ_j g_j E_j) S₁(C^{n+1}) + Σ_j e^{−x_j} H_j^n − (Σ_j g_j E_j) S₁(Cⁿ) + S_v,
+
+the finite-strain form of the Kaliske–Rothert recursion (H_j PK2 4-vectors in the
+quadrature space, updated by :meth:`~dolfinx_cell.history.MaxwellHistory.update` with
+S₁ in place of D(1, ν) ε). It is explicit in u^{n+1}, so no local Newton is needed. The
+parallel dashpot is objective: the Newtonian spatial stress σ_v = η∞ D(1, ν) d of the
+rate of deformation d = sym(Ḟ F⁻¹), pulled back, S_v = J F⁻¹ σ_v F⁻ᵀ, with Ḟ from the
+history's (BDF2 or backward-difference) rate formula; its dissipation σ_v : d ≥ 0, and it
+tends to today's dashpot as u → 0. Surface loads follow the surface (Nanson's J F⁻ᵀ N).
+The Jacobian is ``ufl.derivative`` of the residual; no tangent is written by hand.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from .fields import TimeFunction
+from .kinematics import elastic_stress
+from .problem import Simulation
+from .solvers import NewtonSolver
+
+__all__ = ["NonlinearSimulation"]
+
+
+class NonlinearSimulation(Simulation):
+    """A :class:`~dolfinx_cell.problem.Simulation` whose balance is nonlinear in u (finite
+    strain): each step is a Newton solve (see the module docstring)."""
+
+    def __init__(self, scene: Any, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
+        if scene.discretization.kinematics == "small-strain":
+            raise ValueError("NonlinearSimulation solves nonlinear kinematics; the scene has "
+                             "kinematics='small-strain' (use make_simulation)")
+        super().__init__(scene, comm, body)
+
+    def _viscous_stress(self) -> Any:
+        """S_v = J F⁻¹ [η∞ D(1, ν) sym(Ḟ F⁻¹)] F⁻ᵀ, Ḟ = a (F − Fⁿ) + c (Fⁿ⁻¹ − Fⁿ)."""
+        h, kin = self.history, self.kin
+        F = kin.deformation_gradient(self.u)
+        Fn = kin.deformation_gradient(self.u_old)
+        Fo = kin.deformation_gradient(self.u_older)
+        Fdot = h.rate_a * (F - Fn) + h.rate_c * (Fo - Fn)
+        Finv = ufl.inv(F)
+        L = Fdot * Finv
+        d = 0.5 * (L + L.T)
+        sigma = elastic_stress(d, h.eta_coef.coef, self.scene.material.nu)
+        return ufl.det(F) * Finv * sigma * Finv.T
+
+    def _build_forms(self) -> None:
+        sc, kin, h = self.scene, self.kin, self.history
+        nu = sc.material.nu
+        u, v, du = self.u, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
+        w = kin.weight()
+        S = kin.stress(u, h.E_spring_coef.coef, nu)
+        if h.h:  # Maxwell branches: the known part of their stress
+            S = S + kin.to_tensor(h.h_pred.function) - kin.stress(self.u_old,
+                                                                  h.E_branch_coef.coef, nu)
+        if sc.material.has_dashpot:
+            S = S + self._viscous_stress()
+        R = ufl.inner(S, kin.variation(u, v)) * w * self.dx
+        x, n = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
+        self._load_constants: list[tuple[Any, TimeFunction]] = []
+        for load in sc.loads:
+            c = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+            self._load_constants.append((c, load.history))
+            tr = load.traction(x, kin.nanson(u, n))  # follower: current normal and area
+            for b in load.boundaries:
+                self._facets(b)  # validates the name
+                R = R - c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
+        J = ufl.derivative(R, u, du)
+        self.solver = NewtonSolver(R, J, u, self.bcs, self.counters, prefix=f"{sc.name}_")

@@ -1,0 +1,178 @@
+"""Finite strain (total Lagrangian, neo-Hookean base law, PK2 Maxwell branches): closed
+forms at strains of 30 % and more, the small-load limit, and rigid motion."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import fsolve
+
+from dolfinx_cell.factory import make_simulation
+from dolfinx_cell.materials import elastic, kelvin_voigt, sls
+from dolfinx_cell.scene import Discretization
+from dolfinx_cell.scenes.block import BlockParams, block_scene
+from dolfinx_cell.scenes.sphere import SphereParams, sphere_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+FINITE = "finite-strain"
+
+
+def _block(material, sigma0: float, kinematics: str, dt: float = 1.0, t_end: float = 3.0,
+           t_off: float | None = None):
+    """A block simulation and the top corner's (λ_r, λ_z) at every observed time."""
+    p = BlockParams(sigma0=sigma0, dt=dt, t_end=t_end, t_off=t_off, kinematics=kinematics)
+    sim = make_simulation(block_scene(p, material=material))
+    rec: list[tuple[float, float, float]] = []
+    corner = np.array([[p.width, p.height]])
+
+    def cb(s):
+        u = s.point_values(corner)[0]
+        rec.append((s.t, 1.0 + u[0] / p.width, 1.0 + u[1] / p.height))
+
+    sim.run(cb)
+    return sim, np.array(rec)
+
+
+def _unit_cauchy(lr: float, lz: float, nu: float) -> tuple[float, float]:
+    """Principal Cauchy stresses (rr = θθ, zz) of the unit-modulus neo-Hookean law under
+    F = diag(λr, λz, λr): σ = (µ/J) dev(b̄) + κ (J − 1) I, b̄ = J^(−2/3) b."""
+    mu, kappa = 1 / (2 * (1 + nu)), 1 / (3 * (1 - 2 * nu))
+    J = lr * lr * lz
+    tr = 2 * lr * lr + lz * lz
+    c = mu / J * J ** (-2 / 3)
+    return (c * (lr * lr - tr / 3) + kappa * (J - 1), c * (lz * lz - tr / 3) + kappa * (J - 1))
+
+
+@pytest.mark.parametrize("law", ["kv", "sls"])
+def test_small_load_limit_is_linear_in_the_load(law):
+    """Finite minus small strain falls linearly with the load over three decades (the
+    first neglected terms are quadratic in the strain); at a strain of ~1e-6 they agree
+    to better than 1e-6 relative."""
+    mat = kelvin_voigt(0.1, 0.2, 0.49) if law == "kv" else sls(0.1, 0.2, 2.0, 0.49)
+    loads = np.array([1e-6, 1e-5, 1e-4, 1e-3])
+    diffs, strains = [], []
+    for s0 in loads:
+        _, small = _block(mat, s0, "small-strain")
+        _, finite = _block(mat, s0, FINITE)
+        ez_small = small[:, 2] - 1.0
+        diffs.append(np.max(np.abs(finite[:, 2] - small[:, 2])) / np.max(np.abs(ez_small)))
+        strains.append(np.max(np.abs(ez_small)))
+    slope = np.polyfit(np.log(loads), np.log(diffs), 1)[0]
+    assert abs(slope - 1.0) < 0.02, (slope, diffs)
+    # strains[0] is of order 1e-5; the relative difference is proportional to the strain
+    assert diffs[0] / strains[0] * 1e-6 < 1e-6 and diffs[0] < 1e-4
+
+
+def test_rigid_translation_carries_no_stress():
+    sim = make_simulation(replace(sphere_scene(SphereParams(h=0.5, h_surface=None,
+                                                            degree=2)),
+                                  discretization=Discretization(degree=2, kinematics=FINITE)))
+    sim.u.interpolate(lambda x: np.vstack([0.0 * x[0], 0.3 + 0.0 * x[0]]))
+    S = sim.rule.evaluate(sim.kin.to_vector(sim.stress()))
+    # ∇u of the interpolated constant is round-off, Σ_i c ∇φ_i with Σ_i ∇φ_i = 0: of order
+    # 1e3 eps |c| / h here; the stress is that times E = 2G(1 + ν) ≈ 3, nothing of order one
+    assert np.max(np.abs(S)) <= 1e-11
+
+
+@pytest.mark.parametrize("target", [1.35, 0.7])
+def test_uniaxial_follower_stretch_closed_form(target):
+    """Homogeneous uniaxial Cauchy stress σ0 (a follower traction on the top, the side
+    free) at 35 % extension and 30 % compression: the stretches solve two scalar
+    equations, σ_rr(λr, λz) = 0 and E σ_zz(λr, λz) = σ0; P1 holds the linear
+    displacement exactly, so the FE stretches equal them to the Newton tolerance."""
+    E, nu = 1.0, 0.3
+    lr_t = fsolve(lambda lr: _unit_cauchy(lr[0], target, nu)[0], [1.0])[0]
+    sigma0 = E * _unit_cauchy(lr_t, target, nu)[1]
+    _, rec = _block(elastic(E, nu), sigma0, FINITE, dt=1.0, t_end=1.0)
+    lr, lz = rec[-1, 1], rec[-1, 2]
+    np.testing.assert_allclose([lr, lz], [lr_t, target], rtol=1e-9)
+
+
+def test_follower_pressure_on_a_sphere_gives_j_exactly():
+    """A uniform follower pressure p on the solid sphere: Cauchy σ = κ (J − 1) I, so
+    J = 1 − p/κ; at p = 0.3 κ the volume shrinks by 30 %. P2 on curved order-2 cells
+    represents u = (λ − 1) X exactly (isoparametric), so J matches to round-off."""
+    nu, E = 0.3, 1.0
+    kappa = E / (3 * (1 - 2 * nu))
+    p = 0.3 * kappa
+    par = SphereParams(n=0, nu=nu, G=E / (2 * (1 + nu)), sigma0=-p, h=0.5, h_surface=None,
+                       degree=2, kinematics=FINITE)
+    sim = make_simulation(sphere_scene(par))
+    sim.run()
+    lam = 1.0 + sim.point_values(np.array([[1.0, 0.0]]))[0][0]
+    assert lam**3 == pytest.approx(1.0 - p / kappa, rel=1e-9)
+    lam_z = 1.0 + sim.point_values(np.array([[0.0, 1.0]]))[0][1]
+    assert lam_z == pytest.approx(lam, rel=1e-9)
+
+
+def _sls_reference(times, sigma0, E0, E1, tau, nu):
+    """λz(t) of the finite-strain SLS under a constant uniaxial Cauchy stress: with
+    Q = H − E1 S₁(C), Q̇ = −(Q + E1 S₁)/τ and Q(0⁺) = 0, and at each time the stretches
+    solve (E0 + E1) S₁ + Q = S_total with S_rr = 0, S_zz = σ0 λr²/λz (equilibrium)."""
+    def s1(lr, lz):
+        srr, szz = _unit_cauchy(lr, lz, nu)
+        J = lr * lr * lz
+        return J * srr / lr**2, J * szz / lz**2
+
+    guess = [1.0, 1.0]
+
+    def stretches(q):
+        def eqs(x):
+            a, b = s1(*x)
+            return [(E0 + E1) * a + q[0], (E0 + E1) * b + q[1] - sigma0 * x[0]**2 / x[1]]
+        sol, info, _, msg = fsolve(eqs, guess, xtol=1e-14, full_output=True)
+        # (a warm start at the solution can stop fsolve's progress test: judge the residual)
+        assert np.max(np.abs(info["fvec"])) < 1e-14 * sigma0 + 1e-16, msg
+        guess[:] = sol
+        return sol
+
+    def rhs(t, q):
+        lr, lz = stretches(q)
+        a, b = s1(lr, lz)
+        return [-(q[0] + E1 * a) / tau, -(q[1] + E1 * b) / tau]
+
+    sol = solve_ivp(rhs, (0.0, times[-1]), [0.0, 0.0], t_eval=times, rtol=1e-11, atol=1e-14,
+                    method="DOP853")
+    return np.array([stretches(q)[1] for q in sol.y.T])
+
+
+def test_sls_creep_against_the_ode_second_order():
+    """Finite-strain SLS creep to 40 % under a constant Cauchy stress, against the scalar
+    model solved by solve_ivp at tight tolerances: the error falls as Δt²."""
+    E0, E1, eta1, nu, sigma0 = 0.1, 0.2, 2.0, 0.3, 0.035
+    times = np.array([0.0, 5.0, 10.0, 20.0, 30.0])
+    ref = _sls_reference(times, sigma0, E0, E1, eta1 / E1, nu)
+    assert ref[-1] - 1.0 > 0.3  # a large strain
+    errors = []
+    for dt in (1.0, 0.5):
+        _, rec = _block(sls(E0, E1, eta1, nu), sigma0, FINITE, dt=dt, t_end=30.0)
+        after = {round(t, 9): lz for t, _, lz in rec}  # the last state at each time
+        fe = np.array([after[round(t, 9)] for t in times])
+        errors.append(np.max(np.abs(fe - ref)) / (ref[-1] - 1.0))
+    order = math.log2(errors[0] / errors[1])
+    assert errors[1] < 1e-3 and order > 1.8, (errors, order)
+
+
+def test_finite_strain_block_mpi_matches_serial(tmp_path):
+    argv = ["-m", "dolfinx_cell", "block", "--model", "kv", "--kinematics", FINITE,
+            "--sigma0", "0.1", "--dt", "1", "--t-end", "10", "--json", "--series"]
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1",
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    runs = [subprocess.run(pre + [sys.executable] + argv, cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=300)
+            for pre in ([], ["mpiexec", "-n", "2"])]
+    for r in runs:
+        assert r.returncode == 0, r.stderr[-2000:]
+    serial, parallel = (np.array(json.loads(r.stdout)["strain_zz"]) for r in runs)
+    assert np.max(serial) > 0.3  # the KV creeps to a large strain
+    np.testing.assert_allclose(parallel, serial, rtol=1e-8)
