@@ -189,8 +189,11 @@ class ContactSimulation(Simulation):
 
     # ------------------------------------------------------------------ multipliers
     def _solve_lagrange(self) -> None:
-        A = self._step_matrix()
-        b = self.solver.assemble_rhs()
+        self._active_set(self._step_matrix(), self.solver.assemble_rhs())
+
+    def _active_set(self, A: Any, b: Any) -> None:
+        """Solve A u = b + Σ_𝒜 λ_i n_i with n_i · u_i = −g_i on the active set, updating
+        the set until it is stable on every rank (into ``self.u``, ``_act``, ``_lam``)."""
         c = self.contact
         if self._sum(int(self._act.sum())) == 0:
             self._activate_nearest()

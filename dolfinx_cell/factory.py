@@ -14,6 +14,8 @@ nothing special                        :class:`~dolfinx_cell.problem.Simulation`
                                        (Taylor–Hood u–p, elastic laws)
 ``kinematics="finite-strain"``         :class:`~dolfinx_cell.nonlinear.NonlinearSimulation`
                                        (total Lagrangian, Newton in every step)
+finite strain and obstacles            :class:`~dolfinx_cell.finite_contact.FiniteContactSimulation`
+                                       (multipliers' active set inside Newton)
 obstacles, ``contact.method="lagrange"`` :class:`~dolfinx_cell.contact.ContactSimulation`
 obstacles, ``contact.method="penalty"``  :class:`~dolfinx_cell.penalty.PenaltySimulation`
 =====================================  ==================================================
@@ -48,6 +50,13 @@ def simulation_class(scene: Scene) -> type:
                                      ("the mixed formulation", mixed),
                                      (f"{scene.discretization.kinematics} kinematics", finite))
                if on]
+    if finite and contact and len(effects) == 2:
+        if scene.contact is not None and scene.contact.method == "penalty":
+            raise ValueError(f"scene {scene.name!r}: penalty contact at finite strain is not "
+                             "implemented; use contact by multipliers (lagrange)")
+        from .finite_contact import FiniteContactSimulation
+
+        return FiniteContactSimulation
     if len(effects) > 1:
         raise ValueError(f"scene {scene.name!r}: {' with '.join(effects)} is not implemented "
                          "(choose one)")

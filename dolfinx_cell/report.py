@@ -58,4 +58,4 @@ def warnings(result: dict[str, Any]) -> Iterable[str]:
         when = f" from t = {at:g} s" if isinstance(at, (int, float)) and math.isfinite(at) else ""
         yield (f"the largest principal strain reached {_fmt(e)}, above --strain-limit "
                f"{_fmt(limit)}{when}: small-strain results are not predictions there "
-               "(lower --dp and --dp-initial to stay in range)")
+               "(use --kinematics finite-strain)")

@@ -176,3 +176,55 @@ def test_finite_strain_block_mpi_matches_serial(tmp_path):
     serial, parallel = (np.array(json.loads(r.stdout)["strain_zz"]) for r in runs)
     assert np.max(serial) > 0.3  # the KV creeps to a large strain
     np.testing.assert_allclose(parallel, serial, rtol=1e-8)
+
+
+def _hertz_force(delta: float, kinematics: str) -> tuple[float, float]:
+    from dolfinx_cell import meshes
+    from dolfinx_cell.loads import Symmetry
+    from dolfinx_cell.obstacles import Plane
+    from dolfinx_cell.scene import ContactSettings, Geometry, Scene
+
+    spec = meshes.MeshSpec(h=0.2, h_surface=0.01, refine_width=0.3, order=1)
+    sc = Scene("hertz", Geometry("quarter_disk", {"radius": 1.0}, spec), elastic(1.0, 0.3),
+               constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
+               obstacles=(Plane((0.0, 1.0 - delta), (0.0, -1.0)),),
+               contact=ContactSettings(method="lagrange", boundaries=("surface",)),
+               discretization=Discretization(degree=1, kinematics=kinematics))
+    sim = make_simulation(sc)
+    sim.run()
+    return -sim.contact_force()[1], sim.max_penetration()
+
+
+def test_contact_at_finite_strain_tends_to_small_strain_hertz():
+    """A sphere pressed on a plate by δ: the contact strain is of order a/R ∝ √δ, so the
+    finite- minus small-strain force falls at least by √2 per halving of δ; the
+    multipliers hold the wall exactly at every strain."""
+    diffs = []
+    for delta in (1e-2, 5e-3, 2.5e-3, 1.25e-3):
+        f_small, _ = _hertz_force(delta, "small-strain")
+        f_finite, pen = _hertz_force(delta, FINITE)
+        assert pen <= 1e-8
+        diffs.append(abs(f_finite - f_small) / f_small)
+    ratios = np.array(diffs[:-1]) / np.array(diffs[1:])
+    assert np.all(ratios >= 0.95 * math.sqrt(2)), (diffs, ratios)
+
+
+def test_pipette_at_finite_strain_runs_every_level_and_matches_mpi(tmp_path):
+    """The finite-strain neutrophil runs both pressure levels to their end (no inversion,
+    no apex stop), keeps the wall to round-off, and two ranks give the serial numbers."""
+    argv = ["-m", "dolfinx_cell", "pipette", "--kinematics", FINITE, "--dp", "75",
+            "--t-hold", "6", "--dt", "1", "--h", "0.3", "--h-surface", "0.15", "--json"]
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1",
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    runs = [subprocess.run(pre + [sys.executable] + argv, cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=300)
+            for pre in ([], ["mpiexec", "-n", "2"])]
+    for r in runs:
+        assert r.returncode == 0, r.stderr[-2000:]
+    serial, parallel = (json.loads(r.stdout) for r in runs)
+    assert serial["stopped"] is None and [lv["t"] for lv in serial["levels"]] == [6.0, 12.0]
+    assert serial["max_penetration"] <= 1e-8 and serial["max_strain"] > 0.3
+    assert serial["kinematics"] == FINITE and serial["small_strain_valid"] is None
+    for key in ("displacement_um", "deformed_length_um"):
+        assert parallel[key] == pytest.approx(serial[key], rel=1e-6)

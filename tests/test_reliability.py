@@ -119,7 +119,7 @@ def test_plain_output_is_a_short_table_and_json_has_no_series(capsys, tmp_path):
     assert "µm" in plain and str(tmp_path) in plain
     # the default-size cell leaves the small-strain range: one warning line names the option
     warn = [ln for ln in stderr.splitlines() if "warning" in ln]
-    assert len(warn) == 1 and "--strain-limit" in warn[0]
+    assert len(warn) == 1 and "--strain-limit" in warn[0] and "--kinematics" in warn[0]
     status, js, _ = _main(capsys, argv + ["--json"])
     assert status == 0 and "series" not in json.loads(js)
     status, js, _ = _main(capsys, argv + ["--json", "--series"])

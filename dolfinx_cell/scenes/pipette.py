@@ -37,6 +37,7 @@ from .. import runner
 from ..deformation import Deformation, StrainWatch, inversion
 from ..errors import ValidityStop
 from ..fields import Constant, Scaled, TimeFunction, ramp
+from ..kinematics import KINEMATICS
 from ..loads import NormalTraction, Symmetry
 from ..materials import kelvin_voigt
 from ..meshes import MeshSpec
@@ -89,6 +90,7 @@ class PipetteParams:
     dt_min: float = 1e-3  # smallest step after halving (s)
     max_iterations: int = 50  # active-set / Newton iterations per step
     strain_limit: float = 0.1  # small-strain validity: max principal |ε| allowed
+    kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
 
     def __post_init__(self) -> None:
         self.validate()
@@ -101,6 +103,8 @@ class PipetteParams:
             check_unused(self, names - {"penalty_factor"}, f"contact={self.contact!r}")
         if self.model != "temporal":
             check_unused(self, names - {"tau", "drop_E", "drop_eta"}, f"model={self.model!r}")
+        if self.kinematics != "small-strain":
+            check_unused(self, names - {"strain_limit"}, f"kinematics={self.kinematics!r}")
         def pos(name: str) -> None:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -197,7 +201,7 @@ def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
         obstacles=(p.cone(),),
         contact=contact_settings(p),
         time=TimeGrid(p.t_end, p.dt),
-        discretization=Discretization(degree=p.degree),
+        discretization=Discretization(degree=p.degree, kinematics=p.kinematics),
         outputs=outputs,
         units="physical",
     )
@@ -243,6 +247,7 @@ class PipetteObserver:
     def __init__(self, p: PipetteParams):
         self.p, self.cone = p, p.cone()
         self.watch = StrainWatch(p.strain_limit)
+        self.small = p.kinematics == "small-strain"  # the strain limit applies to it only
         self.levels: list[dict[str, Any]] = []
         self.ends = [p.t_hold, 2 * p.t_hold] if p.two_levels else [p.t_hold]
         self.why: str | None = None  # why the state left the model's range
@@ -255,7 +260,7 @@ class PipetteObserver:
         ob: dict[str, Any] = observe(sim, self.p)
         cells, e, jmin = self.deform.evaluate()
         self.watch.update(sim.t, e)
-        ob.update(max_strain=e, min_jacobian=jmin, small_strain_valid=self.watch.valid)
+        ob.update(max_strain=e, min_jacobian=jmin, small_strain_valid=self.valid)
         if sim.t == 0.0 and not self.album.count:
             self.album.add("t = 0 s (undeformed)", cells)
         levels = self.levels
@@ -263,12 +268,18 @@ class PipetteObserver:
                 levels and levels[-1]["t"] == sim.t):
             levels.append({k: ob[k] for k in ("t", "dp_dyn_cm2", "displacement_um",
                                               "deformed_length_um", "contact_length_um")})
-            levels[-1].update(max_strain=self.watch.max_strain, small_strain_valid=self.watch.valid)
+            levels[-1].update(max_strain=self.watch.max_strain, small_strain_valid=self.valid)
             self.album.add(f"end of ΔP = {ob['dp_dyn_cm2']:g} dyn/cm², t = {sim.t:g} s", cells)
         self.why = _inversion(ob, self.cone)
         if self.why is not None:
             self.album.add(f"stopped at t = {sim.t:g} s", cells)
         return ob
+
+    @property
+    def valid(self) -> bool | None:
+        """Whether the small-strain model is within its strain limit (None: finite strain,
+        to which the limit does not apply)."""
+        return self.watch.valid if self.small else None
 
     def stop(self, row: dict[str, Any]) -> str | None:
         """Why the run must stop at ``row`` (None: it goes on)."""
@@ -287,7 +298,8 @@ def summarize(p: PipetteParams, obs: PipetteObserver, rec: Record) -> dict[str, 
         "max_penetration": max(r["max_penetration_um"] for r in rec.rows) / p.radius,
         "max_strain": obs.watch.max_strain,
         "strain_limit": p.strain_limit,
-        "small_strain_valid": obs.watch.valid,
+        "small_strain_valid": obs.valid,
+        "kinematics": p.kinematics,
         "strain_limit_exceeded_at_s": obs.watch.exceeded_at,
         "newton_iterations_total": c.newton_iterations + c.active_set_iterations,
         "step_cuts": c.step_cuts,
