@@ -96,7 +96,8 @@ def levels(base: PipetteParams, runs: list | None = None) -> dict[int, dict]:
             why = "inverted" if "inverted" in r["stopped"] else "past the apex"
             by_dp[int(dp)] = {"stopped": why, "t": r["series"][-1]["t"]}
         if runs is not None:
-            runs.append({"model": base.model, "tau": base.tau, "alpha": base.half_angle_deg,
+            runs.append({"kinematics": base.kinematics, "model": base.model, "tau": base.tau,
+                         "alpha": base.half_angle_deg,
                          "dp": dp, "max_strain": r["max_strain"],
                          "exceeded_at": r["strain_limit_exceeded_at_s"],
                          "stopped": r["stopped"], "run_time_s": r["run_time_s"]})
@@ -114,7 +115,7 @@ def cell(lv: dict, key: str, exp: float | None = None) -> str:
         txt = f"stopped, {lv['stopped']} at t = {lv['t']:g} s"
         return txt + (" | —" if exp is not None else "")
     v = lv[key]
-    txt = f"{v:.2f}" + ("" if lv["valid"] else " †")
+    txt = f"{v:.2f}" + (" †" if lv["valid"] is False else "")  # None: finite strain
     return txt + (f" | {pct(v, exp)}" if exp is not None else "")
 
 
@@ -132,9 +133,11 @@ def table(title: str, cols: dict[str, dict[int, dict]], thesis: dict) -> str:
                               f"{pct(thesis[c][key][dp], e)}" for c, v in cols.items())
             lines.append(row + " |")
         lines.append("")
-    lines.append("† the largest principal strain exceeded the small-strain limit 0.1 before "
-                 "the end of the level: exact for the small-strain model, not a prediction.")
-    lines.append("")
+    if any("†" in ln for ln in lines):
+        lines.append("† the largest principal strain exceeded the small-strain limit 0.1 "
+                     "before the end of the level: exact for the small-strain model, not a "
+                     "prediction.")
+        lines.append("")
     return "\n".join(lines)
 # -
 
@@ -198,6 +201,37 @@ res["penalty_25"] = {m: {"disp": r["displacement_um"], "D": r["deformed_length_u
                          "max_penetration": r["max_penetration"],
                          "run_time_s": r["run_time_s"]}
                      for m, r in (("lagrange", lag), ("penalty", pen))}
+# -
+
+# ## Finite strain
+#
+# The same scenes with `kinematics="finite-strain"`: a total-Lagrangian balance with the
+# neo-Hookean base law (W = µ/2 (Ī₁ − 3) + κ/2 (J − 1)², µ and κ from the same E, ν), the
+# Kelvin–Voigt dashpot as an objective Newtonian stress of the rate of deformation, the
+# driving pressure following the surface, and the multipliers' active set inside Newton
+# (the gap to a straight wall is exact at any strain). Every row must run to its end;
+# the strain limit does not apply. A mesh and Δt study of the 25 dyn/cm² displacement
+# follows, and the deformed shapes of the 25 → 75 run are written beside the
+# small-strain ones.
+
+# +
+fin = replace(base, kinematics="finite-strain")
+res["finite"] = {"passive": levels(fin, runs)}
+for tau in taus:
+    res["finite"][tau] = levels(replace(fin, model="temporal", tau=tau), runs)
+res["finite_half_angle"] = {a: levels(replace(fin, half_angle_deg=a), runs) for a in angles}
+run_pipette(replace(fin, dp=75.0), str(out / "run_dp75_finite"), comm)
+studies = {"mesh": [(0.3, 0.15, base.dt)] if quick else
+           [(0.2, 0.1, 0.5), (0.1, 0.05, 0.5), (0.05, 0.025, 0.5)],
+           "dt": [(base.h, base.h_surface, 2 * base.dt)] if quick else
+           [(0.2, 0.1, 1.0), (0.2, 0.1, 0.5), (0.2, 0.1, 0.25)]}
+res["finite_convergence"] = {
+    k: [dict(h=h, h_surface=hs, dt=dt, **{q: r[q] for q in ("displacement_um",
+                                                           "deformed_length_um",
+                                                           "num_dofs", "run_time_s")})
+        for h, hs, dt in rows
+        for r in [run_pipette(replace(fin, h=h, h_surface=hs, dt=dt))]]
+    for k, rows in studies.items()}
 res["run_time_s"] = time.perf_counter() - t0
 # -
 
@@ -213,11 +247,13 @@ res["run_time_s"] = time.perf_counter() - t0
 # pressure step and the run stops: no number. The thesis's closer agreement came from its
 # pseudo-updated-Lagrangian kinematics and the projection heuristic; no parameter has
 # been tuned here. Contact is not the limit (penetration ≈ 1e-16 R with multipliers;
-# penalty and multipliers agree to 0.01 µm). A finite-strain model is the next step.
+# penalty and multipliers agree to 0.01 µm). At finite strain every row runs to its end;
+# the cell stiffens as it is squeezed and travels less (docs/pipette.md reads the tables).
 
 # +
 if comm.rank == 0:
-    md = ["# Tables 5.2–5.4 regenerated (small strain, exact frictionless contact)", "",
+    md = ["# Tables 5.2–5.4 regenerated (small and finite strain, exact frictionless contact)",
+          "",
           f"Defaults: R = {base.radius} µm, α = {base.half_angle_deg}°, dt = {base.dt} s, "
           f"h = {base.h * base.radius:g}/{base.h_surface * base.radius:g} µm, "
           f"P{base.degree}. Total run time "
@@ -230,13 +266,31 @@ if comm.rank == 0:
     for a, v in res["half_angle"].items():
         md.append(f"| {a} | " + " | ".join(cell(v[dp], "disp") for dp in (25, 50, 75)) + " | "
                   + " | ".join(cell(v[dp], "D") for dp in (25, 50, 75)) + " |")
-    md += ["", "### Validity per run (limit: max principal |ε| ≤ 0.1)", "",
-           "| model | τ | α (°) | final ΔP | max |ε| | limit first exceeded (s) | stopped | "
+    md.append(table("Table 5.2 at finite strain: passive model",
+                    {"passive": res["finite"]["passive"]}, THESIS))
+    md.append(table("Tables 5.3/5.4 at finite strain: temporal model",
+                    {t: res["finite"][t] for t in taus}, THESIS))
+    md += ["### Half-angle sensitivity at finite strain (passive model)", "",
+           "| α (°) | disp 25 | disp 50 | disp 75 | D 25 | D 50 | D 75 |",
+           "|---|---|---|---|---|---|---|"]
+    for a, v in res["finite_half_angle"].items():
+        md.append(f"| {a} | " + " | ".join(cell(v[dp], "disp") for dp in (25, 50, 75)) + " | "
+                  + " | ".join(cell(v[dp], "D") for dp in (25, 50, 75)) + " |")
+    md += ["", "### Finite strain: mesh and Δt study (passive, 25 dyn/cm², t = 30 s)", "",
+           "| study | h/R | h_surface/R | Δt (s) | dofs | displacement (µm) | D (µm) | "
            "run time (s) |", "|---|---|---|---|---|---|---|---|"]
+    for k, rows in res["finite_convergence"].items():
+        for r in rows:
+            md.append(f"| {k} | {r['h']:g} | {r['h_surface']:g} | {r['dt']:g} | "
+                      f"{r['num_dofs']} | {r['displacement_um']:.3f} | "
+                      f"{r['deformed_length_um']:.3f} | {r['run_time_s']:.1f} |")
+    md += ["", "### Validity per run (limit: max principal |ε| ≤ 0.1)", "",
+           "| kinematics | model | τ | α (°) | final ΔP | max |ε| | limit first exceeded (s) | "
+           "stopped | run time (s) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         tau = f"{r['tau']:g}" if r["model"] == "temporal" else "—"
         exc = "—" if r["exceeded_at"] is None else f"{r['exceeded_at']:g}"
-        md.append(f"| {r['model']} | {tau} | {r['alpha']:g} | {r['dp']:g} | "
+        md.append(f"| {r['kinematics']} | {r['model']} | {tau} | {r['alpha']:g} | {r['dp']:g} | "
                   f"{r['max_strain']:.3g} | {exc} | {r['stopped'] or '—'} | "
                   f"{r['run_time_s']:.1f} |")
     md += ["", "### Penalty vs multipliers (passive, ΔP = 25 dyn/cm², t = 30 s)", "",
