@@ -15,7 +15,8 @@ nothing special                        :class:`~dolfinx_cell.problem.Simulation`
 ``kinematics="finite-strain"``         :class:`~dolfinx_cell.nonlinear.NonlinearSimulation`
                                        (total Lagrangian, Newton in every step)
 finite strain and obstacles            :class:`~dolfinx_cell.finite_contact.FiniteContactSimulation`
-                                       (multipliers' active set inside Newton)
+                                       (multipliers' active set inside Newton), or
+                                       ``FinitePenaltySimulation`` (penalty)
 obstacles, ``contact.method="lagrange"`` :class:`~dolfinx_cell.contact.ContactSimulation`
 obstacles, ``contact.method="penalty"``  :class:`~dolfinx_cell.penalty.PenaltySimulation`
 =====================================  ==================================================
@@ -51,11 +52,10 @@ def simulation_class(scene: Scene) -> type:
                                      (f"{scene.discretization.kinematics} kinematics", finite))
                if on]
     if finite and contact and len(effects) == 2:
-        if scene.contact is not None and scene.contact.method == "penalty":
-            raise ValueError(f"scene {scene.name!r}: penalty contact at finite strain is not "
-                             "implemented; use contact by multipliers (lagrange)")
-        from .finite_contact import FiniteContactSimulation
+        from .finite_contact import FiniteContactSimulation, FinitePenaltySimulation
 
+        if scene.contact is not None and scene.contact.method == "penalty":
+            return FinitePenaltySimulation
         return FiniteContactSimulation
     if len(effects) > 1:
         raise ValueError(f"scene {scene.name!r}: {' with '.join(effects)} is not implemented "

@@ -10,7 +10,10 @@ residual R at u_k (:mod:`dolfinx_cell.nonlinear`), J_k (u − u_k) = −R(u_k), 
 and solves it with the active-set method and the node-wise rotation of
 :class:`~dolfinx_cell.contact.ContactSimulation` (semi-smooth Newton: the set may change
 in every iteration). The multipliers are the nodal residuals J_k u − (J_k u_k − R),
-which at convergence are the contact forces R(u) on the active nodes. Converged when the
+which at convergence are the contact forces R(u) on the active nodes.
+
+:class:`FinitePenaltySimulation` adds the penalty term to the finite-strain residual and
+solves both by the penalty's semi-smooth Newton (:mod:`dolfinx_cell.penalty`). Converged when the
 update is below ``utol`` times u and the active set no longer changes; the residual
 itself does not vanish on the contact nodes (it is the walls' reaction). A Newton
 iteration that does not converge is a :class:`~dolfinx_cell.contact.ContactError`, so the
@@ -27,8 +30,9 @@ from mpi4py import MPI
 from . import compat
 from .contact import ContactError, ContactSimulation
 from .nonlinear import NonlinearSimulation
+from .penalty import PenaltySimulation
 
-__all__ = ["FiniteContactSimulation"]
+__all__ = ["FiniteContactSimulation", "FinitePenaltySimulation"]
 
 
 class FiniteContactSimulation(ContactSimulation, NonlinearSimulation):
@@ -64,3 +68,24 @@ class FiniteContactSimulation(ContactSimulation, NonlinearSimulation):
                 return
         raise ContactError(f"Newton with contact did not converge in {newton.max_iterations} "
                            f"iterations (last update {self.newton_residuals[-1]:.3e})")
+
+
+class FinitePenaltySimulation(PenaltySimulation, NonlinearSimulation):
+    """Finite-strain balance with the penalty term κ⟨−g⟩₊ on the wall, solved by the
+    penalty's semi-smooth Newton with the solid residual and Jacobian assembled at u in
+    every iteration (the penalty acts per reference area; as κ grows the constrained
+    solution is the same)."""
+
+    def _step_matrix(self) -> Any:
+        return self.solver.A
+
+    def _begin_step(self) -> float:
+        return float(self.solver.assemble_rhs().norm())
+
+    def _solid_residual(self) -> Any:
+        self.solver.assemble_rhs().copy(self._f)
+        return self._f
+
+    def _solid_jacobian(self) -> Any:
+        self.solver.assemble_matrix()
+        return self.solver.A

@@ -62,17 +62,15 @@ class PenaltySimulation(ContactSimulation):
 
     def _solve_contact(self) -> None:
         """Semi-smooth Newton with backtracking on ‖R‖ (LU of K + K_c each iteration)."""
-        A = self._step_matrix()
-        b = self.solver.assemble_rhs()
         c = self.contact
         g, _ = self.gaps()
         if self._free_axial and self._sum(int(np.count_nonzero(g < 0))) == 0:
             self._rigid_predictor(g)
+        load = self._begin_step()
         x = compat.petsc_vec(self.u)
-        du = b.duplicate()
-        x_old = b.duplicate()
-        res = self._penalty_residual(A, b).norm()
-        load = b.norm()
+        du = self._f.duplicate()
+        x_old = self._f.duplicate()
+        res = self._penalty_residual().norm()
         scale = max(load, res, 1e-300)
         tol = c.rtol * scale
         # a stalled Newton is accepted only near equilibrium with the load itself: a
@@ -86,10 +84,10 @@ class PenaltySimulation(ContactSimulation):
             self._Kc.zeroEntries()
             fem_petsc.assemble_matrix(self._Kc, self._Jc, bcs=self.bcs, diagonal=0.0)
             self._Kc.assemble()
-            J = A.copy()
+            J = self._solid_jacobian().copy()
             J.axpy(1.0, self._Kc, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
             ksp = lu_ksp(self.comm, J)
-            R = self._penalty_residual(A, b)
+            R = self._penalty_residual()
             R.scale(-1.0)
             ksp.solve(R, du)
             reason = ksp.getConvergedReason()
@@ -106,7 +104,7 @@ class PenaltySimulation(ContactSimulation):
                 x_old.copy(x)
                 x.axpy(alpha, du)
                 self.u.x.scatter_forward()
-                new = self._penalty_residual(A, b).norm()
+                new = self._penalty_residual().norm()
                 if new < (1.0 - 1e-4 * alpha) * res or alpha < 1e-3:
                     break
                 alpha *= 0.5
@@ -119,15 +117,36 @@ class PenaltySimulation(ContactSimulation):
         raise ContactError(f"Newton did not converge in {c.max_iterations} iterations "
                            f"(residual {res:.3e}, tolerance {tol:.3e})")
 
-    def _penalty_residual(self, A: Any, b: Any) -> Any:
-        A.mult(compat.petsc_vec(self.u), self._f)
-        self._f.axpy(-1.0, b)
+    # ------------------------------------------------------------------ the balance
+    # The solid part of the residual and its Jacobian: K u − f with the step matrix here
+    # (linear kinematics); the finite-strain subclass assembles them at u in every call.
+    def _begin_step(self) -> float:
+        """Prepare the step's solid terms; returns the size of the load."""
+        self._A, self._b = self._step_matrix(), self.solver.assemble_rhs()
+        return float(self._b.norm())
+
+    def _solid_residual(self) -> Any:
+        """K u − f at the current u, into ``self._f``."""
+        self._A.mult(compat.petsc_vec(self.u), self._f)
+        self._f.axpy(-1.0, self._b)
+        return self._f
+
+    def _solid_jacobian(self) -> Any:
+        """The solid part of the Jacobian at the current u (K)."""
+        return self._A
+
+    def _assemble_penalty(self) -> Any:
+        """The penalty term's nodal forces at the current u, into ``self._rc``."""
         with self._rc.localForm() as loc:
             loc.set(0.0)
         fem_petsc.assemble_vector(self._rc, self._Fc)
         self._rc.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         fem_petsc.set_bc(self._rc, self.bcs)
-        self._f.axpy(1.0, self._rc)
+        return self._rc
+
+    def _penalty_residual(self) -> Any:
+        """The whole residual, solid part plus penalty term (``self._f``)."""
+        self._solid_residual().axpy(1.0, self._assemble_penalty())
         return self._f
 
     def _rigid_predictor(self, g: np.ndarray) -> None:
@@ -154,8 +173,7 @@ class PenaltySimulation(ContactSimulation):
         # reported penetration also includes the mean one, pressure / κ
         g, k = self.gaps()
         pen = float(np.max(np.maximum(-g, 0.0), initial=0.0))
-        self._penalty_residual(self._step_matrix(), self.solver.b)
-        f = -self._rc.getArray().reshape(-1, 2)[self._cn]
+        f = -self._assemble_penalty().getArray().reshape(-1, 2)[self._cn]
         self._obs = k
         self._lam = np.einsum("ij,ij->i", f, self._normals(k))
         self._act = self._lam > 0

@@ -228,3 +228,19 @@ def test_pipette_at_finite_strain_runs_every_level_and_matches_mpi(tmp_path):
     assert serial["kinematics"] == FINITE and serial["small_strain_valid"] is None
     for key in ("displacement_um", "deformed_length_um"):
         assert parallel[key] == pytest.approx(serial[key], rel=1e-6)
+
+
+def test_finite_strain_penalty_close_to_multipliers():
+    """At finite strain too, the penalty wall yields by δ ≈ p/κ along its normal, so the
+    displacement differs from the multipliers' by at most about 2δ / sin α."""
+    from dolfinx_cell.scenes.pipette import PipetteParams, run_pipette
+
+    quick = PipetteParams(t_hold=3.0, dt=1.0, h=0.3, h_surface=0.15)
+    assert quick.kinematics == FINITE  # the pipette's default
+    lag = run_pipette(quick)
+    pen = run_pipette(replace(quick, contact="penalty"))
+    delta = pen["max_penetration"] * quick.radius
+    bound = 2 * delta / math.sin(math.radians(quick.half_angle_deg))
+    assert lag["max_penetration"] <= 1e-8 and 0 < delta
+    assert abs(pen["displacement_um"] - lag["displacement_um"]) <= bound
+    assert lag["kinematics"] == FINITE and "order one" in lag["kinematics_reason"]

@@ -26,7 +26,7 @@ from dolfinx_cell.scenes.pipette import (
 )
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-QUICK = PipetteParams(t_hold=3.0, dt=1.0, h=0.3, h_surface=0.15)
+QUICK = PipetteParams(t_hold=3.0, dt=1.0, h=0.3, h_surface=0.15, kinematics="small-strain")
 
 
 @pytest.mark.parametrize("field,value,match", [

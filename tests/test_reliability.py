@@ -112,7 +112,8 @@ def test_negative_values_reach_the_field(capsys):
 
 
 def test_plain_output_is_a_short_table_and_json_has_no_series(capsys, tmp_path):
-    argv = ["pipette", "--t-hold", "2", "--dt", "1", "--h", "0.3", "--h-surface", "0.15"]
+    argv = ["pipette", "--t-hold", "2", "--dt", "1", "--h", "0.3", "--h-surface", "0.15",
+            "--kinematics", "small-strain"]
     status, plain, stderr = _main(capsys, argv + ["--out", str(tmp_path)])
     assert status == 0
     assert len(plain.splitlines()) <= 12 and len(plain) < 800  # the series is not printed

@@ -61,6 +61,12 @@ __all__ = ["DYN_PER_CM2", "FLAGS", "Params", "PipetteObserver", "PipetteParams",
            "run_pipette", "summarize"]
 
 DYN_PER_CM2 = 0.1  # Pa
+#: why each kinematics is (or is not) the default here; written into the JSON
+KINEMATICS_REASON = {
+    "finite-strain": "the default: the neutrophil's strains in the taper are of order one",
+    "small-strain": "chosen explicitly: linear kinematics, valid while max_strain stays "
+                    "below strain_limit (this scene's cell leaves that range)",
+}
 
 
 @dataclass(frozen=True)
@@ -90,7 +96,7 @@ class PipetteParams:
     dt_min: float = 1e-3  # smallest step after halving (s)
     max_iterations: int = 50  # active-set / Newton iterations per step
     strain_limit: float = 0.1  # small-strain validity: max principal |ε| allowed
-    kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
+    kinematics: str = choice("finite-strain", tuple(KINEMATICS))  # finite-strain | small-strain
 
     def __post_init__(self) -> None:
         self.validate()
@@ -300,6 +306,7 @@ def summarize(p: PipetteParams, obs: PipetteObserver, rec: Record) -> dict[str, 
         "strain_limit": p.strain_limit,
         "small_strain_valid": obs.valid,
         "kinematics": p.kinematics,
+        "kinematics_reason": KINEMATICS_REASON[p.kinematics],
         "strain_limit_exceeded_at_s": obs.watch.exceeded_at,
         "newton_iterations_total": c.newton_iterations + c.active_set_iterations,
         "step_cuts": c.step_cuts,
