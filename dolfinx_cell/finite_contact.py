@@ -14,7 +14,8 @@ which at convergence are the contact forces R(u) on the active nodes.
 
 :class:`FinitePenaltySimulation` adds the penalty term to the finite-strain residual and
 solves both by the penalty's semi-smooth Newton (:mod:`dolfinx_cell.penalty`). Converged when the
-update is below ``utol`` times u and the active set no longer changes; the residual
+update is below ``UTOL`` = 1e-8 times u (the error left is of its square) and the active
+set no longer changes; the residual
 itself does not vanish on the contact nodes (it is the walls' reaction). A Newton
 iteration that does not converge is a :class:`~dolfinx_cell.contact.ContactError`, so the
 step is halved as for the small-strain contact.
@@ -33,6 +34,8 @@ from .nonlinear import NonlinearSimulation
 from .penalty import PenaltySimulation
 
 __all__ = ["FiniteContactSimulation", "FinitePenaltySimulation"]
+
+UTOL = 1e-8  # relative size of the Newton update that ends the iteration
 
 
 class FiniteContactSimulation(ContactSimulation, NonlinearSimulation):
@@ -64,7 +67,9 @@ class FiniteContactSimulation(ContactSimulation, NonlinearSimulation):
             du = self.comm.allreduce(float(d @ d), op=MPI.SUM) ** 0.5
             self.newton_residuals.append(du)
             changed = self._sum(int(np.count_nonzero(act != self._act)))
-            if changed == 0 and du <= newton.utol * max(x.norm(), 1e-300):
+            # the error left after an update δ is O(δ²) (quadratic convergence), so an
+            # update below UTOL ‖u‖ = 1e-8 ‖u‖ leaves round-off only
+            if changed == 0 and du <= UTOL * max(x.norm(), 1e-300):
                 return
         raise ContactError(f"Newton with contact did not converge in {newton.max_iterations} "
                            f"iterations (last update {self.newton_residuals[-1]:.3e})")
