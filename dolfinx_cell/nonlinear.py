@@ -23,11 +23,13 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from .errors import SolverError
 from .fields import TimeFunction
 from .kinematics import elastic_stress
 from .problem import Simulation
@@ -73,6 +75,7 @@ class NonlinearSimulation(Simulation):
         R = ufl.inner(S, kin.variation(u, v)) * w * self.dx
         x, n = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
         self._load_constants: list[tuple[Any, TimeFunction]] = []
+        self._loads_before = [0.0] * len(sc.loads)  # the load factors of the last solve
         for load in sc.loads:
             c = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
             self._load_constants.append((c, load.history))
@@ -81,4 +84,42 @@ class NonlinearSimulation(Simulation):
                 self._facets(b)  # validates the name
                 R = R - c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
         J = ufl.derivative(R, u, du)
-        self.solver = NewtonSolver(R, J, u, self.bcs, self.counters, prefix=f"{sc.name}_")
+        self._det_f = self.rule.compile(ufl.det(kin.deformation_gradient(u)))
+        self.solver = NewtonSolver(R, J, u, self.bcs, self.counters, prefix=f"{sc.name}_",
+                                   admissible=self.admissible)
+
+    def admissible(self) -> bool:
+        """Whether det F > 0 at every quadrature point of every rank (no inverted cell)."""
+        local = float(np.min(self._det_f(), initial=np.inf))
+        return bool(self.comm.allreduce(local, op=MPI.MIN) > 0.0)
+
+    def _solve_step(self, t_new: float, dt: float) -> None:
+        """Newton; if it fails, the same step with its load change split into 2, 4, …, 64
+        increments (the step's equations depend on the final load only, so this is a
+        continuation of the solver, not another time discretization)."""
+        u0 = self.u.x.array.copy()
+        target = [float(c.value) for c, _ in self._load_constants]
+        try:
+            self.solver.solve()
+            self._loads_before = target
+            return
+        except SolverError as exc:
+            first = exc
+        start = self._loads_before
+        for k in range(1, 7):
+            n = 2**k
+            self.u.x.array[:] = u0
+            try:
+                for i in range(1, n + 1):
+                    for (c, _), a, b in zip(self._load_constants, start, target):
+                        c.value = a + (b - a) * i / n
+                    self.solver.solve()
+            except SolverError:
+                continue
+            self._loads_before = target
+            return
+        for (c, _), b in zip(self._load_constants, target):
+            c.value = b
+        self.u.x.array[:] = u0
+        raise SolverError(f"Newton failed at t={t_new:.6g} even with the load change split "
+                          f"into 64 increments: {first}")

@@ -166,6 +166,10 @@ class NewtonSolver:
     convergence in ``max_iterations`` is a :class:`SolverError` naming the residuals. The
     Dirichlet conditions are homogeneous, so δu vanishes on them.
 
+    Each update is damped by backtracking (α = 1, ½, ¼, …): accepted when the residual
+    decreases and ``admissible()`` (e.g. det F > 0 at every quadrature point) holds, so
+    an iterate never inverts an element.
+
     Args:
         F: the residual form (linear in the test function).
         J: its Jacobian form (``ufl.derivative(F, u, du)``).
@@ -177,11 +181,12 @@ class NewtonSolver:
 
     def __init__(self, F: Any, J: Any, u: Any, bcs: list, counters: Counters, prefix: str,
                  rtol: float = 1e-10, atol_rel: float = 1e-12, utol: float = 1e-10,
-                 max_iterations: int = 25):
+                 max_iterations: int = 25, admissible: Any = None):
         self.F, self.J = fem.form(F), fem.form(J)
         self.u, self.bcs, self.counters = u, bcs, counters
         self.rtol, self.atol_rel, self.utol = rtol, atol_rel, utol
         self.max_iterations = max_iterations
+        self.admissible = admissible  # callable() -> bool: the current u is admissible
         self.A = fem_petsc.create_matrix(self.J)
         self.b = fem_petsc.create_vector(self.F)
         self.du = self.A.createVecRight()
@@ -246,11 +251,37 @@ class NewtonSolver:
                 break
             self.assemble_matrix()
             self.back_substitute()
-            if self.du.norm() <= self.utol * compat.petsc_vec(self.u).norm():
+            full = self._backtrack(res)
+            if full and self.du.norm() <= self.utol * compat.petsc_vec(self.u).norm():
                 self.counters.newton_iterations += it + 1
                 return it + 1
         raise SolverError(f"Newton did not converge in {self.max_iterations} iterations "
                           f"(residual {self.residuals[0]:.3e} -> {self.residuals[-1]:.3e})")
+
+    def _backtrack(self, res: float) -> bool:
+        """Halve the update just applied until the state is admissible and the residual
+        decreased; ``du`` is left as the update actually applied. Returns whether the full
+        Newton step was taken.
+
+        Raises:
+            SolverError: no acceptable fraction of the update down to 2⁻³⁰.
+        """
+        x = compat.petsc_vec(self.u)
+        alpha = 1.0
+        if res <= 1e-6 * self.residuals[0]:
+            return True  # the local, quadratic phase: the residual is near round-off
+        for _ in range(30):
+            if (self.admissible is None or self.admissible()) and \
+                    self.assemble_rhs().norm() < res:
+                break
+            alpha *= 0.5  # u = u_k − α δu: step back by half of the current α
+            x.axpy(alpha, self.du)
+            self.u.x.scatter_forward()
+        else:
+            raise SolverError(f"Newton: no admissible decrease of the residual {res:.3e} "
+                              "along the update (line search exhausted)")
+        self.du.scale(alpha)
+        return alpha == 1.0
 
     def destroy(self) -> None:
         """Free the PETSc objects."""

@@ -244,3 +244,16 @@ def test_finite_strain_penalty_close_to_multipliers():
     assert lag["max_penetration"] <= 1e-8 and 0 < delta
     assert abs(pen["displacement_um"] - lag["displacement_um"]) <= bound
     assert lag["kinematics"] == FINITE and "order one" in lag["kinematics_reason"]
+
+
+@pytest.mark.parametrize("target", [0.5, 0.4])
+def test_one_jump_to_half_length_compression(target):
+    """A follower compression applied in one jump (no load steps) down to 50 % and 40 % of
+    the length: plain Newton overshoots to inverted states, the line search with the
+    det F > 0 guard (and the load continuation behind it) reaches the closed form."""
+    nu = 0.3
+    lr_t = fsolve(lambda lr: _unit_cauchy(lr[0], target, nu)[0], [1.0])[0]
+    sigma0 = _unit_cauchy(lr_t, target, nu)[1]
+    sim, rec = _block(elastic(1.0, nu), sigma0, FINITE, dt=1.0, t_end=1.0)
+    np.testing.assert_allclose(rec[-1, 1:], [lr_t, target], rtol=1e-8)
+    assert sim.admissible()
