@@ -29,6 +29,7 @@ __all__ = [
     "AxisymmetricFiniteStrain",
     "AxisymmetricSmallStrain",
     "Kinematics",
+    "kinematics_reason",
     "make_kinematics",
     "elastic_stress",
     "von_mises",
@@ -198,6 +199,14 @@ def make_kinematics(name: str, mesh: Any, axis_limit: bool = False) -> Kinematic
     if name not in KINEMATICS:
         raise ValueError(f"kinematics must be one of {tuple(KINEMATICS)}, got kinematics={name!r}")
     return KINEMATICS[name](mesh, axis_limit)
+
+
+def kinematics_reason(chosen: str, default: str, why: str) -> str:
+    """One line for the JSON: why the run used ``chosen`` (a scene's default and its
+    reason ``why``, or an explicit choice)."""
+    if chosen == default:
+        return f"{chosen}: the scene's default, {why}"
+    return f"{chosen}: chosen explicitly (the scene's default is {default}: {why})"
 
 
 def elastic_stress(eps: Any, modulus: Any, nu: Any) -> Any:

@@ -41,7 +41,7 @@ from ..analytic.creep import (
     sls_creep,
 )
 from ..fields import TimeFunction, as_field, load_step, step
-from ..kinematics import KINEMATICS
+from ..kinematics import KINEMATICS, kinematics_reason
 from ..loads import NormalTraction, Symmetry
 from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
 from ..meshes import MeshSpec
@@ -262,6 +262,9 @@ def summarize(p: BlockParams, rec: Record) -> dict[str, Any]:
     out["max_rel_error"] = float(np.max(np.abs(ezz - ex)) / scale)
     out["lateral_ratio_error"] = float(np.max(np.abs(err_ + p.nu * ezz)) / scale)
     out["params"] = asdict(p)
+    out["kinematics"] = p.kinematics
+    out["kinematics_reason"] = kinematics_reason(
+        p.kinematics, "small-strain", "the closed forms are 1D small-strain creep")
     return out
 
 

@@ -37,7 +37,7 @@ from .. import runner
 from ..deformation import Deformation, StrainWatch, inversion
 from ..errors import ValidityStop
 from ..fields import Constant, Scaled, TimeFunction, ramp
-from ..kinematics import KINEMATICS
+from ..kinematics import KINEMATICS, kinematics_reason
 from ..loads import NormalTraction, Symmetry
 from ..materials import kelvin_voigt
 from ..meshes import MeshSpec
@@ -61,12 +61,6 @@ __all__ = ["DYN_PER_CM2", "FLAGS", "Params", "PipetteObserver", "PipetteParams",
            "run_pipette", "summarize"]
 
 DYN_PER_CM2 = 0.1  # Pa
-#: why each kinematics is (or is not) the default here; written into the JSON
-KINEMATICS_REASON = {
-    "finite-strain": "the default: the neutrophil's strains in the taper are of order one",
-    "small-strain": "chosen explicitly: linear kinematics, valid while max_strain stays "
-                    "below strain_limit (this scene's cell leaves that range)",
-}
 
 
 @dataclass(frozen=True)
@@ -306,7 +300,8 @@ def summarize(p: PipetteParams, obs: PipetteObserver, rec: Record) -> dict[str, 
         "strain_limit": p.strain_limit,
         "small_strain_valid": obs.valid,
         "kinematics": p.kinematics,
-        "kinematics_reason": KINEMATICS_REASON[p.kinematics],
+        "kinematics_reason": kinematics_reason(
+            p.kinematics, "finite-strain", "the neutrophil's strains are of order one"),
         "strain_limit_exceeded_at_s": obs.watch.exceeded_at,
         "newton_iterations_total": c.newton_iterations + c.active_set_iterations,
         "step_cuts": c.step_cuts,

@@ -16,7 +16,7 @@ from mpi4py import MPI
 
 from .. import compat, runner
 from ..analytic.sphere import sphere_solution
-from ..kinematics import KINEMATICS, von_mises
+from ..kinematics import KINEMATICS, kinematics_reason, von_mises
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import elastic
 from ..meshes import MeshSpec
@@ -173,6 +173,9 @@ def summarize(p: SphereParams, rec: Record) -> dict[str, Any]:
         "h_surface": None if p.h_surface is None else float(p.h_surface),
         "degree": int(p.degree),
         "formulation": p.formulation,
+        "kinematics": p.kinematics,
+        "kinematics_reason": kinematics_reason(p.kinematics, "small-strain",
+                                               "Appendix 1's solution is linear"),
         "params": asdict(p),
         "strain_axis": ax,
         "strain_equator": eq,

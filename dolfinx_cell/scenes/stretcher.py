@@ -34,7 +34,7 @@ from mpi4py import MPI
 
 from .. import runner
 from ..fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, step
-from ..kinematics import KINEMATICS
+from ..kinematics import KINEMATICS, kinematics_reason
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import GeneralizedMaxwell, fluid3
 from ..meshes import MeshSpec
@@ -280,6 +280,9 @@ def summarize(p: StretcherParams, obs: StretcherObserver, rec: Record) -> dict[s
         "strain_perp": cols["strain_perp"],
         "vm_max_series": cols["vm_max_series"],
         "params": asdict(p),
+        "kinematics": p.kinematics,
+        "kinematics_reason": kinematics_reason(p.kinematics, "small-strain",
+                                               "the cell strains stay below 6 %"),
         "num_dofs": rec.simulation.num_dofs(),
         "num_ranks": rec.simulation.comm.size,
         "wall_time": rec.wall_time,
