@@ -120,6 +120,16 @@ def cell(lv: dict, key: str, exp: float | None = None) -> str:
     return txt + (f" | {pct(v, exp)}" if exp is not None else "")
 
 
+def angle_table(title: str, by_angle: dict[float, dict[int, dict]]) -> list[str]:
+    """Markdown lines: displacement and D at each ΔP for each taper half-angle."""
+    lines = [f"### {title}", "", "| α (°) | disp 25 | disp 50 | disp 75 | D 25 | D 50 | D 75 |",
+             "|---|---|---|---|---|---|---|"]
+    for a, v in by_angle.items():
+        lines.append(f"| {a} | " + " | ".join(cell(v[dp], "disp") for dp in (25, 50, 75))
+                     + " | " + " | ".join(cell(v[dp], "D") for dp in (25, 50, 75)) + " |")
+    return lines
+
+
 def table(title: str, cols: dict[str, dict[int, dict]], thesis: dict) -> str:
     """Markdown table of displacement and D: experiment, ours and the thesis's, per column."""
     lines = [f"### {title}", ""]
@@ -261,22 +271,13 @@ if comm.rank == 0:
           f"{res['run_time_s']:.0f} s.", ""]
     md.append(table("Table 5.2: passive model", {"passive": res["passive"]}, THESIS))
     md.append(table("Tables 5.3/5.4: temporal model", {t: res[t] for t in taus}, THESIS))
-    md += ["### Half-angle sensitivity (passive model)", "",
-           "| α (°) | disp 25 | disp 50 | disp 75 | D 25 | D 50 | D 75 |",
-           "|---|---|---|---|---|---|---|"]
-    for a, v in res["half_angle"].items():
-        md.append(f"| {a} | " + " | ".join(cell(v[dp], "disp") for dp in (25, 50, 75)) + " | "
-                  + " | ".join(cell(v[dp], "D") for dp in (25, 50, 75)) + " |")
+    md += angle_table("Half-angle sensitivity (passive model)", res["half_angle"])
     md.append(table("Table 5.2 at finite strain: passive model",
                     {"passive": res["finite"]["passive"]}, THESIS))
     md.append(table("Tables 5.3/5.4 at finite strain: temporal model",
                     {t: res["finite"][t] for t in taus}, THESIS))
-    md += ["### Half-angle sensitivity at finite strain (passive model)", "",
-           "| α (°) | disp 25 | disp 50 | disp 75 | D 25 | D 50 | D 75 |",
-           "|---|---|---|---|---|---|---|"]
-    for a, v in res["finite_half_angle"].items():
-        md.append(f"| {a} | " + " | ".join(cell(v[dp], "disp") for dp in (25, 50, 75)) + " | "
-                  + " | ".join(cell(v[dp], "D") for dp in (25, 50, 75)) + " |")
+    md += angle_table("Half-angle sensitivity at finite strain (passive model)",
+                      res["finite_half_angle"])
     md += ["", "### Finite strain: mesh and Δt study (passive, 25 dyn/cm², t = 30 s)", "",
            "| study | h/R | h_surface/R | Δt (s) | dofs | displacement (µm) | D (µm) | "
            "run time (s) |", "|---|---|---|---|---|---|---|---|"]

@@ -46,23 +46,12 @@ from petsc4py import PETSc
 from . import compat
 from .problem import Simulation
 from .scene import ContactSettings, Scene
-from .solvers import SolverError, lu_solver_type
+from .solvers import SolverError, lu_ksp
 
 __all__ = ["ContactError", "ContactSettings", "ContactSimulation"]
 
 class ContactError(SolverError):
     """The contact solve failed (message: one line with time and residual)."""
-
-
-def lu_ksp(comm: MPI.Comm, A: Any) -> Any:
-    """A direct (LU) KSP on ``A``; the caller destroys it."""
-    ksp = PETSc.KSP().create(comm)
-    ksp.setOperators(A)
-    ksp.setType("preonly")
-    pc = ksp.getPC()
-    pc.setType("lu")
-    pc.setFactorSolverType(lu_solver_type())
-    return ksp
 
 
 class ContactSimulation(Simulation):

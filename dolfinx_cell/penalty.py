@@ -30,7 +30,8 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from . import compat
-from .contact import ContactError, ContactSimulation, lu_ksp
+from .contact import ContactError, ContactSimulation
+from .solvers import lu_ksp
 
 __all__ = ["PenaltySimulation"]
 

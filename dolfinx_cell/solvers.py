@@ -20,7 +20,7 @@ from petsc4py import PETSc
 from . import compat
 from .errors import SolverError
 
-__all__ = ["Counters", "LinearSolver", "NewtonSolver", "SolverError", "lu_solver_type"]
+__all__ = ["Counters", "LinearSolver", "NewtonSolver", "SolverError", "lu_ksp", "lu_solver_type"]
 
 
 @dataclass
@@ -50,6 +50,22 @@ def lu_solver_type() -> str:
     return "petsc"
 
 
+def lu_ksp(comm: Any, A: Any, prefix: str | None = None) -> Any:
+    """A direct (LU) KSP on ``A``; with a ``prefix`` it also reads its PETSc options.
+    The caller destroys it."""
+    ksp = PETSc.KSP().create(comm)
+    if prefix is not None:
+        ksp.setOptionsPrefix(prefix)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    pc = ksp.getPC()
+    pc.setType("lu")
+    pc.setFactorSolverType(lu_solver_type())
+    if prefix is not None:
+        ksp.setFromOptions()
+    return ksp
+
+
 class LinearSolver:
     """Assemble ``a`` once, factorize once, and solve for many right-hand sides."""
 
@@ -61,14 +77,7 @@ class LinearSolver:
         self.counters = counters
         self.A = fem_petsc.create_matrix(self.a)
         self.b = fem_petsc.create_vector(self.L)
-        self.ksp = PETSc.KSP().create(u.function_space.mesh.comm)
-        self.ksp.setOptionsPrefix(prefix)
-        self.ksp.setOperators(self.A)
-        self.ksp.setType("preonly")
-        pc = self.ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType(lu_solver_type())
-        self.ksp.setFromOptions()
+        self.ksp = lu_ksp(u.function_space.mesh.comm, self.A, prefix)
         self._matrix_current = False
         self._needs_factor = False  # the matrix was assembled since the last factorization
         self._mass: Any = None  # optional matrix added as mass_shift·mass to A (inertia)
@@ -190,14 +199,7 @@ class NewtonSolver:
         self.A = fem_petsc.create_matrix(self.J)
         self.b = fem_petsc.create_vector(self.F)
         self.du = self.A.createVecRight()
-        self.ksp = PETSc.KSP().create(u.function_space.mesh.comm)
-        self.ksp.setOptionsPrefix(prefix)
-        self.ksp.setOperators(self.A)
-        self.ksp.setType("preonly")
-        pc = self.ksp.getPC()
-        pc.setType("lu")
-        pc.setFactorSolverType(lu_solver_type())
-        self.ksp.setFromOptions()
+        self.ksp = lu_ksp(u.function_space.mesh.comm, self.A, prefix)
         self.scale = 0.0  # the largest initial residual met so far
         self.residuals: list[float] = []  # the residual norms of the last solve
 

@@ -162,17 +162,23 @@ def test_sls_creep_against_the_ode_second_order():
     assert errors[1] < 1e-3 and order > 1.8, (errors, order)
 
 
-def test_finite_strain_block_mpi_matches_serial(tmp_path):
-    argv = ["-m", "dolfinx_cell", "block", "--model", "kv", "--kinematics", FINITE,
-            "--sigma0", "0.1", "--dt", "1", "--t-end", "10", "--json", "--series"]
+def _serial_and_mpi(argv: list[str], cwd: Path) -> list:
+    """The command ``python argv`` serially and under ``mpiexec -n 2`` (both must pass)."""
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                OMPI_MCA_rmaps_base_oversubscribe="1",
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    runs = [subprocess.run(pre + [sys.executable] + argv, cwd=tmp_path, env=env,
+    runs = [subprocess.run(pre + [sys.executable] + argv, cwd=cwd, env=env,
                            capture_output=True, text=True, timeout=300)
             for pre in ([], ["mpiexec", "-n", "2"])]
     for r in runs:
         assert r.returncode == 0, r.stderr[-2000:]
+    return runs
+
+
+def test_finite_strain_block_mpi_matches_serial(tmp_path):
+    argv = ["-m", "dolfinx_cell", "block", "--model", "kv", "--kinematics", FINITE,
+            "--sigma0", "0.1", "--dt", "1", "--t-end", "10", "--json", "--series"]
+    runs = _serial_and_mpi(argv, tmp_path)
     serial, parallel = (np.array(json.loads(r.stdout)["strain_zz"]) for r in runs)
     assert np.max(serial) > 0.3  # the KV creeps to a large strain
     np.testing.assert_allclose(parallel, serial, rtol=1e-8)
@@ -214,14 +220,7 @@ def test_pipette_at_finite_strain_runs_every_level_and_matches_mpi(tmp_path):
     no apex stop), keeps the wall to round-off, and two ranks give the serial numbers."""
     argv = ["-m", "dolfinx_cell", "pipette", "--kinematics", FINITE, "--dp", "75",
             "--t-hold", "6", "--dt", "1", "--h", "0.3", "--h-surface", "0.15", "--json"]
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1",
-               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    runs = [subprocess.run(pre + [sys.executable] + argv, cwd=tmp_path, env=env,
-                           capture_output=True, text=True, timeout=300)
-            for pre in ([], ["mpiexec", "-n", "2"])]
-    for r in runs:
-        assert r.returncode == 0, r.stderr[-2000:]
+    runs = _serial_and_mpi(argv, tmp_path)
     serial, parallel = (json.loads(r.stdout) for r in runs)
     assert serial["stopped"] is None and [lv["t"] for lv in serial["levels"]] == [6.0, 12.0]
     assert serial["max_penetration"] <= 1e-8 and serial["max_strain"] > 0.3
