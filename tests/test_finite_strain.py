@@ -256,3 +256,19 @@ def test_one_jump_to_half_length_compression(target):
     sim, rec = _block(elastic(1.0, nu), sigma0, FINITE, dt=1.0, t_end=1.0)
     np.testing.assert_allclose(rec[-1, 1:], [lr_t, target], rtol=1e-8)
     assert sim.admissible()
+
+
+@pytest.mark.parametrize("ratio", [1e-6, 1e6])
+def test_extreme_step_to_relaxation_time_ratios(ratio):
+    """Δt/τ = 1e-6: the branch has no time to relax, the cell answers with E∞ + E1;
+    Δt/τ = 1e6: it has relaxed completely within the step, only E∞ remains. Both limits
+    are uniaxial closed forms at 30 % strain; the recursion's factors e^{−x} and
+    (1 − e^{−x})/x are exact at both ends, so the errors are O(Δt/τ) and O(τ/Δt)."""
+    E0, E1, nu = 0.1, 0.2, 0.3
+    modulus = E0 + E1 if ratio < 1 else E0
+    target = 1.3
+    lr_t = fsolve(lambda lr: _unit_cauchy(lr[0], target, nu)[0], [1.0])[0]
+    sigma0 = modulus * _unit_cauchy(lr_t, target, nu)[1]
+    tau = 1.0 / ratio
+    _, rec = _block(sls(E0, E1, E1 * tau, nu), sigma0, FINITE, dt=1.0, t_end=1.0)
+    np.testing.assert_allclose(rec[-1, 1:], [lr_t, target], rtol=10 * min(ratio, 1 / ratio))
