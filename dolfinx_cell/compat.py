@@ -35,6 +35,7 @@ __all__ = [
     "eval_expression",
     "bb_tree",
     "eval_points",
+    "geometry_nodes",
     "gmsh_session",
     "interpolation_points",
     "model_to_mesh",
@@ -253,3 +254,11 @@ def eval_points(u: Any, points: np.ndarray, tree: Any = None) -> np.ndarray:
     comm.Allreduce(contrib, total, op=MPI.SUM)
     total[owner == comm.size] = np.nan
     return total
+
+
+def geometry_nodes(mesh: Any) -> np.ndarray:
+    """Cell-to-geometry-node map as an array of shape (num_cells, nodes_per_cell)."""
+    dm = mesh.geometry.dofmap
+    if hasattr(dm, "array") and hasattr(dm, "links"):  # AdjacencyList (0.5)
+        return np.asarray(dm.array).reshape(num_cells_with_ghosts(mesh), -1)
+    return np.asarray(dm)

@@ -12,6 +12,8 @@ nothing special                        :class:`~dolfinx_cell.problem.Simulation`
                                        (adds the mass matrix)
 ``discretization.formulation="mixed"`` :class:`~dolfinx_cell.mixed.MixedSimulation`
                                        (Taylor–Hood u–p, elastic laws)
+``kinematics="updated"``               :class:`~dolfinx_cell.updated.UpdatedMeshSimulation`
+                                       (the thesis's moving-mesh scheme, an emulation)
 ``kinematics="finite-strain"``         :class:`~dolfinx_cell.nonlinear.NonlinearSimulation`
                                        (total Lagrangian, Newton in every step)
 finite strain and obstacles            :class:`~dolfinx_cell.finite_contact.FiniteContactSimulation`
@@ -47,10 +49,19 @@ def simulation_class(scene: Scene) -> type:
     inertia = scene.density > 0
     contact = bool(scene.obstacles)
     finite = scene.discretization.kinematics != "small-strain"
+    updated = scene.discretization.kinematics == "updated"
     effects = [name for name, on in (("inertia", inertia), ("contact", contact),
                                      ("the mixed formulation", mixed),
                                      (f"{scene.discretization.kinematics} kinematics", finite))
                if on]
+    if updated:
+        if len(effects) > 1 or scene.material.has_dashpot:
+            raise ValueError(f"scene {scene.name!r}: kinematics='updated' (the thesis's scheme) "
+                             "supports quasistatic scenes without contact and laws without a "
+                             "parallel dashpot")
+        from .updated import UpdatedMeshSimulation
+
+        return UpdatedMeshSimulation
     if finite and contact and len(effects) == 2:
         from .finite_contact import FiniteContactSimulation, FinitePenaltySimulation
 

@@ -173,6 +173,11 @@ class MaxwellHistory:
         """UFL coefficient of the step matrix's modulus."""
         return self.E_eff_coef.coef
 
+    def sample(self, name: str, t: float) -> np.ndarray:
+        """Parameter ``name`` (``E_inf``, ``eta_inf``, ``E_<j>``, ``tau_<j>``) at time ``t``
+        at every quadrature point (one value if it is uniform in space)."""
+        return self._sample[name](t)
+
     def histories(self) -> list[TimeFunction]:
         """Time histories of the parameters (remodeling schedules)."""
         return [h for f in self._fields.values() for h in f.histories()]

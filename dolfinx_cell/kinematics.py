@@ -28,6 +28,7 @@ __all__ = [
     "KINEMATICS",
     "AxisymmetricFiniteStrain",
     "AxisymmetricSmallStrain",
+    "AxisymmetricUpdatedMesh",
     "Kinematics",
     "kinematics_reason",
     "make_kinematics",
@@ -188,9 +189,17 @@ class AxisymmetricFiniteStrain(AxisymmetricSmallStrain):
         return ufl.as_vector([m[0], m[1]])
 
 
+class AxisymmetricUpdatedMesh(AxisymmetricSmallStrain):
+    """The thesis's pseudo-updated-Lagrangian scheme: small-strain increments on the mesh
+    moved by every step (:mod:`dolfinx_cell.updated`); an emulation, not a model."""
+
+    name = "updated"
+
+
 #: name -> class of every kinematic description a scene can choose
 KINEMATICS: dict[str, type] = {"small-strain": AxisymmetricSmallStrain,
-                               "finite-strain": AxisymmetricFiniteStrain}
+                               "finite-strain": AxisymmetricFiniteStrain,
+                               "updated": AxisymmetricUpdatedMesh}
 
 
 def make_kinematics(name: str, mesh: Any, axis_limit: bool = False) -> Kinematics:

@@ -272,3 +272,25 @@ def test_extreme_step_to_relaxation_time_ratios(ratio):
     tau = 1.0 / ratio
     _, rec = _block(sls(E0, E1, E1 * tau, nu), sigma0, FINITE, dt=1.0, t_end=1.0)
     np.testing.assert_allclose(rec[-1, 1:], [lr_t, target], rtol=10 * min(ratio, 1 / ratio))
+
+
+def test_updated_mesh_emulation_tends_to_small_strain():
+    """The thesis's scheme (small-strain increments on the moved mesh) differs from fixed
+    small strain by a geometric effect of first order in the strain: the difference is
+    proportional to the load, and vanishes with it."""
+    mat = sls(0.1, 0.2, 2.0, 0.49)
+    loads = np.array([1e-5, 1e-4, 1e-3])
+    diffs = []
+    for s0 in loads:
+        _, small = _block(mat, s0, "small-strain")
+        sim, upd = _block(mat, s0, "updated")
+        diffs.append(np.max(np.abs(upd[:, 2] - small[:, 2])) / np.max(np.abs(small[:, 2] - 1)))
+    slope = np.polyfit(np.log(loads), np.log(diffs), 1)[0]
+    assert abs(slope - 1.0) < 0.02, (slope, diffs)
+    assert type(sim).__name__ == "UpdatedMeshSimulation"
+    assert sim.counters.factorizations == len(upd) - 1  # a new step matrix every step
+
+
+def test_updated_mesh_refuses_what_it_does_not_emulate():
+    with pytest.raises(ValueError, match="kinematics='updated'"):
+        make_simulation(block_scene(BlockParams(kinematics="updated", model="kv")))

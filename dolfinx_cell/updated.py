@@ -1,0 +1,112 @@
+"""The thesis's own scheme, as an emulation: small-strain increments on a moving mesh.
+
+``Discretization.kinematics = "updated"`` solves each step as the thesis did (§3.1.6,
+eq. 24–26, its "pseudo-updated Lagrangian" approach): the strain–displacement matrix B
+is evaluated on the configuration p_n of the step's start, the step's displacement
+increment Δu solves
+
+    ∫_{Ω_n} ε_n(v) : [σ_n + D(E_eff) ε_n(Δu) + Σ_j (e^{−x_j} − 1) h_j^n] 2πr dx
+        = ∫_{∂Ω_n} t · v 2πr ds,
+
+the stress is carried incrementally (σ_{n+1} = σ_n + Δσ: the equilibrium spring's part
+σ∞ is stored like the Maxwell branches' h_j, each updated with ε_n(Δu)), and then the
+nodes move, p_{n+1} = p_n + Δu_n. The loads act on the current boundary with its
+current area. It is neither fixed-mesh small strain nor consistent finite strain (no
+rotation of the stored stress, no geometric stiffness), and it is here to reproduce and
+explain the thesis's numbers (the block benchmark's creep error of Table 3.1), not as a
+recommended model. The step matrix depends on the geometry, so it is assembled and
+factorized in every step, as in the thesis. Laws with a parallel dashpot are refused.
+
+Observables read the total displacement u at *material* points: :meth:`point_values`
+evaluates on the reference configuration.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from petsc4py import PETSc
+
+from . import compat
+from .fields import TimeFunction
+from .kinematics import elastic_stress
+from .problem import Simulation
+from .solvers import LinearSolver
+
+__all__ = ["UpdatedMeshSimulation"]
+
+
+class UpdatedMeshSimulation(Simulation):
+    """Small-strain increments on the mesh moved by each step (see the module)."""
+
+    def _build_forms(self) -> None:
+        sc, kin, h, msh = self.scene, self.kin, self.history, self.mesh
+        if sc.discretization.degree != msh.geometry.cmap.degree:
+            raise ValueError("the updated-mesh emulation moves the mesh nodes with the "
+                             "displacement: its degree must equal the geometry's, got "
+                             f"degree={sc.discretization.degree}, geometry order "
+                             f"{msh.geometry.cmap.degree}")
+        nu = sc.material.nu
+        self.du = fem.Function(self.V, name="increment")
+        self.zero = fem.Function(self.V, name="zero")
+        self.s_inf = self.rule.field((4,), "sigma_inf")
+        self._ds_inf = self.rule.compile(kin.to_vector(kin.stress(self.du, 1.0, nu)))
+        u, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
+        w, eps_v = kin.weight(), kin.strain(v)
+        a = ufl.inner(elastic_stress(kin.strain(u), h.E_eff, nu), eps_v) * w * self.dx
+        known = kin.to_tensor(self.s_inf.function)
+        if h.h:
+            known = known + kin.to_tensor(h.h_pred.function)
+        L = -ufl.inner(known, eps_v) * w * self.dx
+        x, n = ufl.SpatialCoordinate(msh), ufl.FacetNormal(msh)
+        self._load_constants: list[tuple[Any, TimeFunction]] = []
+        for load in sc.loads:
+            c = fem.Constant(msh, PETSc.ScalarType(0.0))
+            self._load_constants.append((c, load.history))
+            for b in load.boundaries:
+                self._facets(b)  # validates the name
+                L = L + c * ufl.inner(load.traction(x, n), v) * w * self.ds(self.body.facets[b])
+        self.solver = LinearSolver(a, L, self.bcs, self.du, self.counters, prefix=f"{sc.name}_")
+        # geometry nodes of each displacement dof (same element, same local order)
+        nodes = compat.geometry_nodes(msh)
+        dofs = compat.cell_dofs(self.V)
+        self._node_of_dof = np.empty(len(msh.geometry.x), dtype=np.int64)
+        self._node_of_dof[nodes.reshape(-1)] = dofs.reshape(-1)
+        self._x_ref = msh.geometry.x.copy()
+        self._tree_ref: Any = None
+
+    def step(self, t_new: float, after_jump: bool = False) -> None:
+        """Solve for Δu on the current mesh (a new step matrix: the geometry changed),
+        carry σ∞ and the h_j with ε_n(Δu), then move the mesh: p_{n+1} = p_n + Δu."""
+        dt = t_new - self.t
+        if dt < 0:
+            raise ValueError(f"step: time must not decrease, from t={self.t} to t={t_new}")
+        self._set_loads(t_new, after_jump)
+        self.history.prepare(self.t, t_new, dt)
+        self.solver.mark_matrix_changed()
+        self.solver.solve()
+        E_inf = np.asarray(self.history.sample("E_inf", t_new)).reshape(-1, 1)
+        self.s_inf.set_values(self.s_inf.values + E_inf * self._ds_inf())
+        self.history.update(self.du, self.zero)
+        self.counters.history_updates += int(bool(self.history.h))
+        d = self.du.x.array.reshape(-1, 2)
+        self.mesh.geometry.x[:, :2] += d[self._node_of_dof]
+        self.u.x.array[:] += self.du.x.array
+        self.u.x.scatter_forward()
+        self.t = t_new
+        self._after_jump = after_jump
+
+    def point_values(self, points: np.ndarray) -> np.ndarray:
+        """Total displacement at material points given by their reference (r, z)."""
+        x = self.mesh.geometry.x
+        current = x.copy()
+        x[:] = self._x_ref
+        try:
+            if self._tree_ref is None:
+                self._tree_ref = compat.bb_tree(self.mesh)
+            return compat.eval_points(self.u, np.asarray(points, dtype=float), self._tree_ref)
+        finally:
+            x[:] = current
