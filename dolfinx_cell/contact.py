@@ -48,10 +48,34 @@ from .problem import Simulation
 from .scene import ContactSettings, Scene
 from .solvers import SolverError, lu_ksp
 
-__all__ = ["ContactError", "ContactSettings", "ContactSimulation"]
+__all__ = ["ChatterWatch", "ContactError", "ContactSettings", "ContactSimulation"]
 
 class ContactError(SolverError):
     """The contact solve failed (message: one line with time and residual)."""
+
+
+class ChatterWatch:
+    """Detects an active set that cycles: a set seen at an earlier iteration comes back.
+
+    Semi-smooth Newton on a contact set can oscillate between two or more sets without
+    ever settling; iterating on would only exhaust ``max_iterations``. Each set is
+    remembered by a signature (equal on every rank); a return is reported at once.
+    """
+
+    def __init__(self) -> None:
+        self.seen: dict[int, int] = {}
+
+    def see(self, signature: int, iteration: int) -> None:
+        """Record the set of ``iteration``.
+
+        Raises:
+            ContactError: the same set was seen at an earlier iteration.
+        """
+        first = self.seen.setdefault(signature, iteration)
+        if first != iteration:
+            raise ContactError(f"the active set chatters: iteration {iteration} returns to "
+                               f"the set of iteration {first} (a cycle of "
+                               f"{iteration - first})")
 
 
 class ContactSimulation(Simulation):
@@ -187,6 +211,7 @@ class ContactSimulation(Simulation):
         if self._sum(int(self._act.sum())) == 0:
             self._activate_nearest()
         u_start = self.u.x.array.copy()
+        watch = ChatterWatch()
         for it in range(1, c.max_iterations + 1):
             self.counters.active_set_iterations += 1
             self.u.x.array[:] = u_start
@@ -210,6 +235,7 @@ class ContactSimulation(Simulation):
                 self.last["iterations"] = it
                 return
             self._act, self._obs = new, obs.astype(np.int32)
+            watch.see(self._signature(), it)
             if self._sum(int(new.sum())) == 0:
                 raise ContactError(f"every node left contact at iteration {it}: nothing "
                                    f"holds the body (max tensile multiplier {lam_scale:.3g})")
@@ -218,6 +244,12 @@ class ContactSimulation(Simulation):
         raise ContactError(f"active set not stable after {c.max_iterations} iterations "
                            f"({changed} nodes changing; residual: penetration {pen:.3e}, "
                            f"tensile multiplier {tens:.3e})")
+
+    def _signature(self) -> int:
+        """A number identifying the global active set (nodes and walls), on every rank."""
+        act = np.flatnonzero(self._act)
+        local = hash((tuple(self._gidx[act].tolist()), tuple(self._obs[act].tolist())))
+        return int(self.comm.allreduce(local % (2**61 - 1), op=MPI.SUM))
 
     def _activate_nearest(self) -> None:
         g, k = self.gaps()

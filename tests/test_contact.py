@@ -179,3 +179,14 @@ def test_parallel_matches_serial():
     ser = np.concatenate([[s.contact_force()[1]],
                           s.point_values(np.array([[0.0, 1.0], [0.5, 0.5]])).ravel()])
     assert np.allclose(par, ser, rtol=1e-6, atol=1e-6 * np.abs(ser).max())
+
+
+def test_chatter_is_detected():
+    """A set that comes back is a cycle: reported at once, naming both iterations."""
+    from dolfinx_cell.contact import ChatterWatch, ContactError
+
+    w = ChatterWatch()
+    for it, sig in enumerate([11, 12, 13], start=1):
+        w.see(sig, it)  # three different sets: no cycle
+    with pytest.raises(ContactError, match="iteration 4 returns to the set of iteration 2"):
+        w.see(12, 4)
