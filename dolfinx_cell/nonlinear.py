@@ -62,12 +62,13 @@ class NonlinearSimulation(Simulation):
         return ufl.det(F) * Finv * sigma * Finv.T
 
     def _build_forms(self) -> None:
-        sc, kin, h = self.scene, self.kin, self.history
+        sc, h = self.scene, self.history
+        kin: Any = self.kin  # a nonlinear kinematics: it also has nanson()
         nu = sc.material.nu
         u, v, du = self.u, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
         w = kin.weight()
         S = kin.stress(u, h.E_spring_coef.coef, nu)
-        if h.h:  # Maxwell branches: the known part of their stress
+        if h.h_pred is not None:  # Maxwell branches: the known part of their stress
             S = S + kin.to_tensor(h.h_pred.function) - kin.stress(self.u_old,
                                                                   h.E_branch_coef.coef, nu)
         if sc.material.has_dashpot:

@@ -57,6 +57,8 @@ class Simulation:
             the scene).
     """
 
+    #: the step's solver: a LinearSolver, or a NewtonSolver for nonlinear kinematics
+    solver: Any
     #: Subclasses that enforce contact (:mod:`dolfinx_cell.contact`) set this to True.
     accepts_obstacles = False
     #: Subclasses that integrate inertia (:mod:`dolfinx_cell.dynamics`) set this to True.

@@ -58,7 +58,7 @@ class UpdatedMeshSimulation(Simulation):
         w, eps_v = kin.weight(), kin.strain(v)
         a = ufl.inner(elastic_stress(kin.strain(u), h.E_eff, nu), eps_v) * w * self.dx
         known = kin.to_tensor(self.s_inf.function)
-        if h.h:
+        if h.h_pred is not None:
             known = known + kin.to_tensor(h.h_pred.function)
         L = -ufl.inner(known, eps_v) * w * self.dx
         x, n = ufl.SpatialCoordinate(msh), ufl.FacetNormal(msh)
