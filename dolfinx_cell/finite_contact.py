@@ -10,15 +10,15 @@ residual R at u_k (:mod:`dolfinx_cell.nonlinear`), J_k (u − u_k) = −R(u_k), 
 and solves it with the active-set method and the node-wise rotation of
 :class:`~dolfinx_cell.contact.ContactSimulation` (semi-smooth Newton: the set may change
 in every iteration). The multipliers are the nodal residuals J_k u − (J_k u_k − R),
-which at convergence are the contact forces R(u) on the active nodes.
+which at convergence are the contact forces R(u) on the active nodes. Converged when
+the update is below ``UTOL`` = 1e-8 times u (the error left is of its square) and the
+active set no longer changes; the residual itself does not vanish on the contact nodes
+(it is the walls' reaction). A Newton iteration that does not converge is a
+:class:`~dolfinx_cell.contact.ContactError`, so the step is halved as for the
+small-strain contact.
 
 :class:`FinitePenaltySimulation` adds the penalty term to the finite-strain residual and
-solves both by the penalty's semi-smooth Newton (:mod:`dolfinx_cell.penalty`). Converged when the
-update is below ``UTOL`` = 1e-8 times u (the error left is of its square) and the active
-set no longer changes; the residual
-itself does not vanish on the contact nodes (it is the walls' reaction). A Newton
-iteration that does not converge is a :class:`~dolfinx_cell.contact.ContactError`, so the
-step is halved as for the small-strain contact.
+solves both by the penalty's semi-smooth Newton (:mod:`dolfinx_cell.penalty`).
 """
 
 from __future__ import annotations

@@ -24,7 +24,6 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from . import compat
-from .fields import TimeFunction
 from .problem import Simulation
 from .scene import Scene
 from .solvers import LinearSolver
@@ -79,16 +78,7 @@ class MixedSimulation(Simulation):
         eu, ev = kin.strain(u), kin.strain(v)
         a = (2.0 * self._G * ufl.inner(_dev(eu), _dev(ev)) - p * ufl.tr(ev)
              - q * ufl.tr(eu) - q * p / self._K) * w * self.dx
-        x, n = ufl.SpatialCoordinate(msh), ufl.FacetNormal(msh)
-        self._load_constants: list[tuple[Any, TimeFunction]] = []
-        L = ufl.inner(ufl.as_vector([0.0, 0.0]), v) * w * self.dx
-        for load in sc.loads:
-            c = fem.Constant(msh, PETSc.ScalarType(0.0))
-            self._load_constants.append((c, load.history))
-            tr = load.traction(x, n)
-            for b in load.boundaries:
-                self._facets(b)  # validates the name
-                L = L + c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
+        L = self._load_form(v, w) + ufl.inner(ufl.as_vector([0.0, 0.0]), v) * w * self.dx
         self.solver = LinearSolver(a, L, self.bcs, self.w, self.counters,
                                    prefix=f"{sc.name}_mixed_")
 

@@ -25,12 +25,9 @@ from typing import Any
 
 import numpy as np
 import ufl
-from dolfinx import fem
 from mpi4py import MPI
-from petsc4py import PETSc
 
 from .errors import SolverError
-from .fields import TimeFunction
 from .kinematics import elastic_stress
 from .problem import Simulation
 from .solvers import NewtonSolver
@@ -74,16 +71,9 @@ class NonlinearSimulation(Simulation):
         if sc.material.has_dashpot:
             S = S + self._viscous_stress()
         R = ufl.inner(S, kin.variation(u, v)) * w * self.dx
-        x, n = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
-        self._load_constants: list[tuple[Any, TimeFunction]] = []
+        # follower loads: the current normal and area
+        R = R - self._load_form(v, w, normal=lambda n: kin.nanson(u, n))
         self._loads_before = [0.0] * len(sc.loads)  # the load factors of the last solve
-        for load in sc.loads:
-            c = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
-            self._load_constants.append((c, load.history))
-            tr = load.traction(x, kin.nanson(u, n))  # follower: current normal and area
-            for b in load.boundaries:
-                self._facets(b)  # validates the name
-                R = R - c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
         J = ufl.derivative(R, u, du)
         self._det_f = self.rule.compile(ufl.det(kin.deformation_gradient(u)))
         self.solver = NewtonSolver(R, J, u, self.bcs, self.counters, prefix=f"{sc.name}_",

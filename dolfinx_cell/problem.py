@@ -138,22 +138,31 @@ class Simulation:
         nu = sc.material.nu
         eps_v = kin.strain(v)
         a = ufl.inner(elastic_stress(kin.strain(u), self.history.E_eff, nu), eps_v) * w * self.dx
-        x, n = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
-        self._load_constants: list[tuple[Any, TimeFunction]] = []
-        L = 0
-        for load in sc.loads:
-            c = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
-            self._load_constants.append((c, load.history))
-            tr = load.traction(x, n)
-            for b in load.boundaries:
-                self._facets(b)  # validates the name
-                L = L + c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
+        L = self._load_form(v, w)
         if self.history.has_rhs:
             known = self.history.rhs_stress(self.u_old, self.u_older)
             L = L - ufl.inner(known, eps_v) * w * self.dx
         if isinstance(L, int) or L.empty():  # no load (or loads that vanish identically)
             L = ufl.inner(fem.Constant(self.mesh, PETSc.ScalarType((0.0, 0.0))), v) * w * self.dx
         self.solver = LinearSolver(a, L, self.bcs, self.u, self.counters, prefix=f"{sc.name}_")
+
+    def _load_form(self, v: Any, w: Any, normal: Any = None) -> Any:
+        """Σ_loads c_k(t) ∫ t_k(x, n) · v w ds (0 without loads), with one Constant c_k per
+        load registered in ``_load_constants``; ``normal(n)`` replaces the facet normal n
+        (a follower load's J F⁻ᵀ N)."""
+        x, n = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
+        if normal is not None:
+            n = normal(n)
+        self._load_constants: list[tuple[Any, TimeFunction]] = []
+        L: Any = 0
+        for load in self.scene.loads:
+            c = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+            self._load_constants.append((c, load.history))
+            tr = load.traction(x, n)
+            for b in load.boundaries:
+                self._facets(b)  # validates the name
+                L = L + c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])
+        return L
 
     # ------------------------------------------------------------------ stepping
     def _set_loads(self, t: float, after_jump: bool) -> None:

@@ -28,10 +28,8 @@ from typing import Any
 import numpy as np
 import ufl
 from dolfinx import fem
-from petsc4py import PETSc
 
 from . import compat
-from .fields import TimeFunction
 from .kinematics import elastic_stress
 from .problem import Simulation
 from .solvers import LinearSolver
@@ -61,14 +59,7 @@ class UpdatedMeshSimulation(Simulation):
         if h.h_pred is not None:
             known = known + kin.to_tensor(h.h_pred.function)
         L = -ufl.inner(known, eps_v) * w * self.dx
-        x, n = ufl.SpatialCoordinate(msh), ufl.FacetNormal(msh)
-        self._load_constants: list[tuple[Any, TimeFunction]] = []
-        for load in sc.loads:
-            c = fem.Constant(msh, PETSc.ScalarType(0.0))
-            self._load_constants.append((c, load.history))
-            for b in load.boundaries:
-                self._facets(b)  # validates the name
-                L = L + c * ufl.inner(load.traction(x, n), v) * w * self.ds(self.body.facets[b])
+        L = L + self._load_form(v, w)  # on the current boundary
         self.solver = LinearSolver(a, L, self.bcs, self.du, self.counters, prefix=f"{sc.name}_")
         # geometry nodes of each displacement dof (same element, same local order)
         nodes = compat.geometry_nodes(msh)
