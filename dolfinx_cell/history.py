@@ -25,6 +25,20 @@ every other part, so ε̇ = (σ − σ∞ − Σ h_j)/η∞ follows the stress),
 that starts at rest has ε^{−1} = ε^0 = 0. The average rate Δε/Δt alone would make every
 law with a dashpot (KV, 3pF) first order only.
 
+On adaptive and frozen grids the dashpot uses the fixed-leading-coefficient form of BDF2
+instead (``fixed_leading=True``): ε̇ is the derivative at t_{n+1} of the quadratic through
+ε^{n+1} and the values at t_{n+1} − Δt and t_{n+1} − 2Δt of the quadratic P through the
+three previous states,
+
+    ε̇^{n+1} ≈ [3 (ε^{n+1} − ε^n) + l₁ (ε^{n−1} − ε^n) + l₂ (ε^{n−2} − ε^n)] / (2Δt),
+    l₁ = Δt (Δt_{n−1} + Δt_{n−2} − Δt) / (Δt_{n−1} Δt_{n−2}),
+    l₂ = Δt (Δt − Δt_{n−1}) / ((Δt_{n−1} + Δt_{n−2}) Δt_{n−2}),
+
+(l₁ = Δt/Δt_{n−1}, l₂ = 0 with only two previous states). It is second order on any
+grid, equals BDF2 on uniform steps, and its leading coefficient 3/(2Δt) depends on the
+step alone, so that the step matrix of a constant law is a function of Δt only and an
+error-controlled run can keep one factorization per step length.
+
 Parameters that change in time: the Maxwell branches use their values at the
 mid-step time t_{n+1/2} (a rate-type part integrates its rate over the step, and the
 midpoint keeps the scheme second order); the equilibrium spring and the dashpot use
@@ -104,6 +118,8 @@ class MaxwellHistory:
         rule: quadrature rule shared with ``dx``.
         ctx: where fields are built (mesh, regions, time constants).
         kin: kinematics giving the strain.
+        fixed_leading: the dashpot uses the fixed-leading-coefficient BDF2 rate (adaptive
+            and frozen grids; see the module docstring).
     """
 
     def __init__(
@@ -112,6 +128,7 @@ class MaxwellHistory:
         rule: QuadratureRule,
         ctx: FieldContext,
         kin: Kinematics,
+        fixed_leading: bool = False,
     ):
         self.material = material
         self.rule, self.ctx, self.kin = rule, ctx, kin
@@ -125,11 +142,16 @@ class MaxwellHistory:
         self.E_eff_coef = _Scalar(rule, uniform, "E_eff")
         self.needs_previous = m.has_history or m.has_dashpot
         self.needs_older = m.has_dashpot  # BDF2 dashpot rate needs ε^{n−1}
+        # the fixed-leading-coefficient BDF2 rate (adaptive grids) also needs ε^{n−2}
+        self.needs_oldest = m.has_dashpot and fixed_leading
+        self.fixed_leading = fixed_leading
         self.has_rhs = self.needs_previous
         if self.needs_previous:
             self.E_rate_coef = _Scalar(rule, uniform, "E_rate")
         if self.needs_older:
             self.E_older_coef = _Scalar(rule, uniform, "E_older")
+        if self.needs_oldest:
+            self.E_oldest_coef = _Scalar(rule, uniform, "E_oldest")
         self.bdf_order = 0  # order of the last dashpot rate formula (1 or 2; 0: none)
         # finite strain keeps the springs and the dashpot apart (the dashpot's stress is
         # objective, not a multiple of the spring law): E∞ + Σ g_j E_j, Σ g_j E_j, η∞ and
@@ -141,6 +163,7 @@ class MaxwellHistory:
             self.eta_coef = _Scalar(rule, uniform, "eta")
             self.rate_a = fem.Constant(rule.mesh, PETSc.ScalarType(0.0))
             self.rate_c = fem.Constant(rule.mesh, PETSc.ScalarType(0.0))
+            self.rate_c2 = fem.Constant(rule.mesh, PETSc.ScalarType(0.0))
         # Internal variables exist only for Maxwell branches.
         self.h = [rule.field((4,), f"h_{j}") for j in range(self._nb)]
         self.h_pred = rule.field((4,), "h_pred") if self._nb else None
@@ -167,6 +190,13 @@ class MaxwellHistory:
         self._last_key: tuple | None = None
         self._dstress: Any = None
         self.matrix_changed = True
+        #: what the step matrix depends on, for a constant law (None: a time-dependent law)
+        self.matrix_key: tuple | None = None
+
+    @property
+    def time_dependent(self) -> bool:
+        """Whether a parameter of the law changes in time (remodeling)."""
+        return self._time_dependent
 
     @property
     def E_eff(self) -> Any:
@@ -183,9 +213,34 @@ class MaxwellHistory:
         return [h for f in self._fields.values() for h in f.histories()]
 
     # ----------------------------------------------------------------- per step
+    def _rate(self, dt: float, restart: bool, dt_prev: float | None,
+              dt_prev2: float | None) -> tuple[float, float, float]:
+        """(a, c, c₂) of ε̇ ≈ a (ε − εⁿ) + c (εⁿ⁻¹ − εⁿ) + c₂ (εⁿ⁻² − εⁿ); sets bdf_order."""
+        a_rate, c_rate, c2_rate = 1.0 / dt if dt > 0 else math.inf, 0.0, 0.0
+        self.bdf_order = 1 if self.material.has_dashpot else 0
+        if not self.material.has_dashpot or restart or dt_prev is None or dt_prev <= 0:
+            return a_rate, c_rate, c2_rate
+        if self.fixed_leading:
+            a_rate = 1.5 / dt
+            if dt_prev2 is not None and dt_prev2 > 0:
+                h1, h2 = dt_prev, dt_prev2
+                c_rate = dt * (h1 + h2 - dt) / (h1 * h2) / (2.0 * dt)
+                c2_rate = dt * (dt - h1) / ((h1 + h2) * h2) / (2.0 * dt)
+                self.bdf_order = 2
+            else:  # two states: the linear predictor (second order when Δt = Δt_{n−1})
+                c_rate = dt / dt_prev / (2.0 * dt)
+                self.bdf_order = 2 if dt == dt_prev else 1
+            return a_rate, c_rate, c2_rate
+        w = dt / dt_prev
+        if w <= 2.4:
+            a_rate = (1.0 + 2.0 * w) / (dt * (1.0 + w))
+            c_rate = w * w / (dt * (1.0 + w))
+            self.bdf_order = 2
+        return a_rate, c_rate, c2_rate
+
     def prepare(
         self, t_old: float, t_new: float, dt: float, restart: bool = True,
-        dt_prev: float | None = None,
+        dt_prev: float | None = None, dt_prev2: float | None = None,
     ) -> None:
         """Sample the parameters for the step t_old → t_new and set its coefficients.
 
@@ -193,20 +248,16 @@ class MaxwellHistory:
             restart: the strain rate may be discontinuous at ``t_old`` (first step,
                 after a jump or at a kink): the dashpot uses the one-step difference.
             dt_prev: length of the previous step (for the BDF2 dashpot rate).
+            dt_prev2: length of the step before it (fixed-leading-coefficient rate).
 
         Sets :attr:`matrix_changed` when E_eff differs from the previous step's on any
-        rank (the step matrix then needs re-assembly and re-factorization).
+        rank (the step matrix then needs re-assembly and re-factorization), and
+        :attr:`matrix_key` (what E_eff depends on, for a constant law).
         """
         m = self.material
-        a_rate, c_rate = 1.0 / dt if dt > 0 else math.inf, 0.0
-        self.bdf_order = 1 if m.has_dashpot else 0
-        if m.has_dashpot and not restart and dt_prev is not None and dt_prev > 0:
-            w = dt / dt_prev
-            if w <= 2.4:
-                a_rate = (1.0 + 2.0 * w) / (dt * (1.0 + w))
-                c_rate = w * w / (dt * (1.0 + w))
-                self.bdf_order = 2
-        key = (dt, a_rate, c_rate) if not self._time_dependent else None
+        a_rate, c_rate, c2_rate = self._rate(dt, restart, dt_prev, dt_prev2)
+        self.matrix_key = (dt, a_rate) if not self._time_dependent else None
+        key = (dt, a_rate, c_rate, c2_rate) if not self._time_dependent else None
         if key is not None and key == self._last_key:
             # constant law, same Δt and rate formula: coefficients, matrix and the
             # decay factors are those of the last step (no sampling, no allreduce)
@@ -234,9 +285,12 @@ class MaxwellHistory:
             eta = s["eta_inf"](t_new)
             E_rate = E_rate + eta * a_rate
             self.E_older_coef.set(eta * c_rate)
+            if self.needs_oldest:
+                self.E_oldest_coef.set(eta * c2_rate)
             if self.split:
                 self.eta_coef.set(eta)
                 self.rate_a.value, self.rate_c.value = a_rate, c_rate
+                self.rate_c2.value = c2_rate
         E_eff = E_eff + E_rate
         old = self.E_eff_coef.current
         changed = old is None or old.shape != E_eff.shape or not np.array_equal(old, E_eff)
@@ -268,9 +322,10 @@ class MaxwellHistory:
             self._tmp = np.empty_like(self._h_vals[0])
         return self._tmp
 
-    def rhs_stress(self, u_old: Any, u_older: Any = None) -> Any:
+    def rhs_stress(self, u_old: Any, u_older: Any = None, u_oldest: Any = None) -> Any:
         """Known stress of the step: to_tensor(h_pred) − D(E_rate) ε(u^n)
-        + D(η∞ c)(ε(u^{n−1}) − ε(u^n)) (the last term only with a dashpot)."""
+        + D(η∞ c)(ε(u^{n−1}) − ε(u^n)) [+ D(η∞ c₂)(ε(u^{n−2}) − ε(u^n))] (the last terms
+        only with a dashpot, the third on adaptive grids)."""
         nu = self.material.nu
         out = -elastic_stress(self.kin.strain(u_old), self.E_rate_coef.coef, nu)
         if self.needs_older:
@@ -278,6 +333,11 @@ class MaxwellHistory:
                 raise ValueError("a law with a dashpot needs u_older in rhs_stress")
             d = self.kin.strain(u_older) - self.kin.strain(u_old)
             out = out + elastic_stress(d, self.E_older_coef.coef, nu)
+        if self.needs_oldest:
+            if u_oldest is None:
+                raise ValueError("the fixed-leading-coefficient rate needs u_oldest")
+            d2 = self.kin.strain(u_oldest) - self.kin.strain(u_old)
+            out = out + elastic_stress(d2, self.E_oldest_coef.coef, nu)
         if self._nb:
             out = out + self.kin.to_tensor(self.h_pred.function)  # type: ignore[union-attr]
         return out
@@ -308,6 +368,18 @@ class MaxwellHistory:
         self._pred_current = False
         if not self._time_dependent:
             self._predict()
+
+    def state(self) -> list[np.ndarray]:
+        """Copies of the internal variables (restored by :meth:`restore`)."""
+        return [v.copy() for v in self._h_vals]
+
+    def restore(self, saved: list[np.ndarray]) -> None:
+        """Set the internal variables to a :meth:`state` (a rejected step is undone)."""
+        for j, v in enumerate(saved):
+            np.copyto(self._h_vals[j], v)
+            if self._h_copy[j]:
+                self.h[j].set_values(self._h_vals[j])
+        self._pred_current = False  # the prediction is recomputed from the restored h_j
 
     def internal(self, name: str) -> Any:
         """The internal variable ``h_<j>`` (stress of Maxwell branch j) as a quadrature field."""

@@ -20,6 +20,7 @@ loads and parameters, solve, update the history, record.
 
 from __future__ import annotations
 
+import copy
 import time as _time
 from collections.abc import Callable
 from typing import Any
@@ -65,6 +66,8 @@ class Simulation:
     supports_inertia = False
 
     formulation = "displacement"  # the Discretization.formulation this class solves
+    #: what an adaptive march did (:class:`~dolfinx_cell.stepping.StepStats`; None: no march)
+    stepping: Any = None
 
     def __init__(self, scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
         if scene.discretization.formulation != self.formulation:
@@ -104,15 +107,22 @@ class Simulation:
         self.u = fem.Function(self.V, name="displacement")
         self.ctx = FieldContext(msh, self.body.cell_tags, self.body.regions)
         self.t = 0.0
+        self.visited: list[float] = []  # the times run() visited so far
         self._after_jump = False
-        self.history = MaxwellHistory(sc.material, self.rule, self.ctx, self.kin)
-        self.u_old = fem.Function(self.V, name="u_old") if self.history.needs_previous else None
-        self.u_older = fem.Function(self.V, name="u_older") if self.history.needs_older else None
+        grid = sc.time
+        self.history = MaxwellHistory(sc.material, self.rule, self.ctx, self.kin,
+                                      fixed_leading=grid is not None and grid.mode != "fixed")
+        h = self.history
+        self.u_old = fem.Function(self.V, name="u_old") if h.needs_previous else None
+        self.u_older = fem.Function(self.V, name="u_older") if h.needs_older else None
+        self.u_oldest = fem.Function(self.V, name="u_oldest") if h.needs_oldest else None
         self._dt_prev: float | None = None  # length of the last step solved (BDF2 dashpot)
+        self._dt_prev2: float | None = None  # and of the one before it, since the last restart
+        self._lengths: list[float] = []  # distinct step lengths taken (round-off snapping)
         self._has_dashpot = sc.material.has_dashpot  # evaluated once, not per step
         self._has_history = int(sc.material.has_history)
         # array pairs copied after each step, oldest first (views of the Functions' arrays)
-        pairs = [(self.u_older, self.u_old), (self.u_old, self.u)]
+        pairs = [(self.u_oldest, self.u_older), (self.u_older, self.u_old), (self.u_old, self.u)]
         self._shifts = [(d.x.array, s.x.array) for d, s in pairs if d is not None]
         self._build_bcs()
         self._build_forms()
@@ -140,11 +150,19 @@ class Simulation:
         a = ufl.inner(elastic_stress(kin.strain(u), self.history.E_eff, nu), eps_v) * w * self.dx
         L = self._load_form(v, w)
         if self.history.has_rhs:
-            known = self.history.rhs_stress(self.u_old, self.u_older)
+            known = self.history.rhs_stress(self.u_old, self.u_older, self.u_oldest)
             L = L - ufl.inner(known, eps_v) * w * self.dx
         if isinstance(L, int) or L.empty():  # no load (or loads that vanish identically)
             L = ufl.inner(fem.Constant(self.mesh, PETSc.ScalarType((0.0, 0.0))), v) * w * self.dx
         self.solver = LinearSolver(a, L, self.bcs, self.u, self.counters, prefix=f"{sc.name}_")
+        self._cache_factorizations()
+
+    def _cache_factorizations(self) -> None:
+        """On adaptive and frozen grids a constant law keeps the factorizations of the step
+        lengths it met (``LinearSolver.cache_size`` of them), reused when a length recurs."""
+        grid = self.scene.time
+        if grid is not None and grid.mode != "fixed" and not self.history.time_dependent:
+            self.solver.enable_cache()
 
     def _load_form(self, v: Any, w: Any, normal: Any = None) -> Any:
         """Σ_loads c_k(t) ∫ t_k(x, n) · v w ds (0 without loads), with one Constant c_k per
@@ -184,17 +202,16 @@ class Simulation:
     def step(self, t_new: float, after_jump: bool = False) -> None:
         """Advance from the current time to ``t_new`` (Δt = 0 allowed at a load jump).
 
-        A step whose length differs from the previous one by round-off only (grid times
-        i·Δt do not have exactly equal differences in floating point) reuses the previous
-        length, so that a constant law keeps its coefficients and its factorization.
+        A step whose length differs from one already taken by round-off only (grid times
+        i·Δt do not have exactly equal differences in floating point) reuses that length,
+        so that a constant law keeps its coefficients and its factorization.
         """
         dt = t_new - self.t
         if dt < 0:
             raise ValueError(f"step: time must not decrease, from t={self.t} to t={t_new}")
         dt_prev = self._dt_prev
-        if dt > 0.0 and dt_prev is not None and dt != dt_prev and (
-                abs(dt - dt_prev) <= 8.0 * _EPS * max(abs(t_new), abs(self.t))):
-            dt = dt_prev  # round-off only (see the docstring)
+        if dt > 0.0:
+            dt = self._known_length(dt, 8.0 * _EPS * max(abs(t_new), abs(self.t)))
         self._set_loads(t_new, after_jump)
         if dt == 0.0 and self._has_dashpot:
             # A dashpot is rigid for an instant: the deformation cannot change.
@@ -203,20 +220,44 @@ class Simulation:
             # With a parallel dashpot the strain rate is continuous except at load jumps,
             # so the dashpot's BDF2 rate restarts only after a jump step. The first step
             # starts from rest when every load is zero there: the past is then ε = 0.
+            dt_prev2 = self._dt_prev2
             if dt_prev is None and not self._after_jump and self._starts_at_rest():
-                dt_prev = dt
+                dt_prev = dt_prev2 = dt
             restart = dt_prev is None or self._after_jump or dt == 0.0
-            self.history.prepare(self.t, t_new, dt, restart=restart, dt_prev=dt_prev)
-            if self.history.matrix_changed:
-                self.solver.mark_matrix_changed()
+            self.history.prepare(self.t, t_new, dt, restart=restart, dt_prev=dt_prev,
+                                 dt_prev2=dt_prev2)
+            self._select_matrix()
             self._solve_step(t_new, dt)
             self.history.update(self.u, self.u_old)
             self.counters.history_updates += self._has_history
-            for dst, src in self._shifts:  # u^{n−1} ← u^n, u^n ← u^{n+1}
+            for dst, src in self._shifts:  # u^{n−2} ← u^{n−1} ← u^n ← u^{n+1}
                 np.copyto(dst, src)
+            self._dt_prev2 = None if restart else dt_prev
             self._dt_prev = dt if dt > 0.0 else None
         self.t = t_new
         self._after_jump = after_jump
+
+    def _known_length(self, dt: float, tol: float) -> float:
+        """``dt``, or a length taken before that differs from it by at most ``tol`` (the
+        previous step's first; at most 64 distinct lengths are remembered)."""
+        known = self._lengths
+        if self._dt_prev is not None and abs(dt - self._dt_prev) <= tol:
+            return self._dt_prev
+        for length in known:
+            if abs(dt - length) <= tol:
+                return length
+        known.insert(0, dt)
+        del known[64:]
+        return dt
+
+    def _select_matrix(self) -> None:
+        """Point the solver at the step matrix of the prepared step: a cached factorization
+        of the same step length, or a fresh assembly when the coefficients changed."""
+        solver, key = self.solver, self.history.matrix_key
+        if getattr(solver, "caching", False) and key is not None:
+            solver.select(key)
+        elif self.history.matrix_changed:
+            solver.mark_matrix_changed()
 
     def _starts_at_rest(self) -> bool:
         """Whether the loads vanish just before the current time (a body at rest)."""
@@ -243,15 +284,59 @@ class Simulation:
             self.solve_static()
             observe()
             return [0.0]
+        if self.scene.time.adaptive:
+            from .stepping import march  # the controller is only loaded when it is used
+
+            return march(self, observe)
         instants = self.scene.time.instants(self.histories())
-        visited = [instants[0][0]]
+        self.visited = [instants[0][0]]
         self.t = instants[0][0]
         observe()
         for t, jump in instants[1:]:
             self.step(t, jump)
-            visited.append(t)
+            self.visited.append(t)
             observe()
-        return visited
+        return self.visited
+
+    def time_stepping(self) -> dict[str, Any]:
+        """How time was discretized: the grid's mode, the steps taken and their shortest
+        and longest lengths (zero-length jump steps excluded), and for an adaptive grid
+        the controller's statistics (:class:`~dolfinx_cell.stepping.StepStats`)."""
+        grid = self.scene.time
+        if grid is None:
+            return {"mode": "static"}
+        steps = [b - a for a, b in zip(self.visited[:-1], self.visited[1:]) if b > a]
+        out: dict[str, Any] = {"mode": grid.mode, "dt": grid.dt, "steps": len(steps),
+                               "dt_smallest": min(steps, default=None),
+                               "dt_largest": max(steps, default=None)}
+        if self.stepping is not None:
+            out.update(self.stepping.as_dict())
+        return out
+
+    # ------------------------------------------------------------------ state
+    #: attributes that, with the arrays of :meth:`_state_arrays`, make the state of a run
+    state_attributes: tuple[str, ...] = ("t", "_dt_prev", "_dt_prev2", "_after_jump")
+
+    def _state_arrays(self) -> list[np.ndarray]:
+        """The arrays (restored in place) of the state: displacements and their past."""
+        fs = (self.u, self.u_old, self.u_older, self.u_oldest)
+        return [f.x.array for f in fs if f is not None]
+
+    def snapshot(self) -> dict[str, Any]:
+        """A copy of the state after the last step (see :meth:`restore`)."""
+        return {"arrays": [a.copy() for a in self._state_arrays()],
+                "history": self.history.state(),
+                "attributes": {k: copy.copy(getattr(self, k)) for k in self.state_attributes}}
+
+    def restore(self, saved: dict[str, Any]) -> None:
+        """Return to a :meth:`snapshot`: a rejected or trial step leaves no trace in the
+        displacements, the internal variables, the step lengths or the loads."""
+        for a, v in zip(self._state_arrays(), saved["arrays"]):
+            np.copyto(a, v)
+        self.history.restore(saved["history"])
+        for k, v in saved["attributes"].items():
+            setattr(self, k, copy.copy(v))
+        self._set_loads(self.t, self._after_jump)
 
     # ------------------------------------------------------------------ queries
     @property

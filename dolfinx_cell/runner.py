@@ -86,22 +86,35 @@ def _due(t: float, times: Sequence[float] | None, written: set[float], tol: floa
 
 
 class _Progress:
-    """Rank-0 progress lines on stderr, about twenty per run."""
+    """Rank-0 progress lines on stderr, about twenty per run (by step count on a fixed
+    grid, by simulated time on an adaptive one, whose step count is not known ahead)."""
 
     def __init__(self, sim: Any, on: bool):
         self.on = on and sim.comm.rank == 0
         self.name = sim.scene.name
         grid = sim.scene.time
-        self.total = 0 if grid is None else len(grid.instants(sim.histories())) - 1
+        self.adaptive = grid is not None and grid.adaptive
+        self.t_end = grid.t_end if grid is not None else 0.0
+        self.total = 0 if grid is None or self.adaptive else (
+            len(grid.instants(sim.histories())) - 1)
         self.every = max(1, self.total // 20)
         self.count = -1
+        self.next_t = 0.05 * self.t_end
         self.t0 = _time.perf_counter()
 
     def __call__(self, t: float) -> None:
         self.count += 1
-        if self.on and self.count and (self.count % self.every == 0 or self.count == self.total):
+        if not (self.on and self.count):
+            return
+        elapsed = _time.perf_counter() - self.t0
+        if self.adaptive:
+            if t >= self.next_t or t >= self.t_end:
+                self.next_t = t + 0.05 * self.t_end
+                print(f"[{self.name}] step {self.count} t={t:.4g}/{self.t_end:.4g} "
+                      f"({elapsed:.1f} s)", file=sys.stderr, flush=True)
+        elif self.count % self.every == 0 or self.count == self.total:
             print(f"[{self.name}] step {self.count}/{self.total} t={t:.4g} "
-                  f"({_time.perf_counter() - self.t0:.1f} s)", file=sys.stderr, flush=True)
+                  f"({elapsed:.1f} s)", file=sys.stderr, flush=True)
 
 
 def run(
@@ -192,6 +205,7 @@ def run(
                 raise
             summary = rec.columns()  # a failed run: what was recorded, as it is
         summary.setdefault("counters", sim.counters.as_dict())
+        summary.setdefault("time_stepping", sim.time_stepping())
         summary["stopped"] = rec.stopped
         rec.summary = summary
         if files is not None:

@@ -85,10 +85,12 @@ class Discretization:
 
 @dataclass(frozen=True)
 class TimeGrid:
-    """Uniform steps of ``dt`` up to ``t_end``, plus every breakpoint of the histories.
+    """When the state is computed: fixed steps, error-controlled steps, or given instants.
 
-    Steps land exactly on the kinks and jumps of the load and parameter histories; at a
-    jump the grid takes a zero-length step, so that the instantaneous response is exact.
+    **Fixed** (default): uniform steps of ``dt`` up to ``t_end``, plus every breakpoint of
+    the histories. Steps land exactly on the kinks and jumps of the load and parameter
+    histories; at a jump the grid takes a zero-length step, so that the instantaneous
+    response is exact.
 
     Graded steps after jumps (``grade_after_jumps = N > 0``, default off): a law with a
     parallel dashpot (KV, 3pF) responds to a load jump on its retardation time η/k, and
@@ -99,22 +101,60 @@ class TimeGrid:
     distinct step length is a new step matrix, so a graded jump costs about N extra
     factorizations. Keep r ≤ 2.4 with a dashpot: beyond it the variable-step BDF2 rate
     restarts (first order) on every sub-step (see :mod:`dolfinx_cell.history`).
+
+    **Adaptive** (``rtol`` set): the step length is chosen by an error controller
+    (:mod:`dolfinx_cell.stepping`) so that each step's estimated error in the displacement
+    stays below ``atol + rtol·max|u|``; ``dt`` is then the first step, at t = 0 and after
+    every jump, and the base of the ladder of step lengths dt·2^{k/2}.
+
+    **Frozen** (``times`` set): exactly these instants (plus the zero-length steps at
+    jumps), e.g. the grid an adaptive run chose (:meth:`frozen`), so that runs with
+    different parameters share one discretization in time.
     """
 
     t_end: float  # final time
-    dt: float  # nominal step
+    dt: float  # nominal step (adaptive: the first step, and the base of the ladder)
     grade_after_jumps: int = 0  # sub-steps of the interval after each jump (0: no grading)
     grade_ratio: float = 2.0  # growth factor of consecutive sub-steps (>= 1, smallest first)
+    rtol: float | None = None  # adaptive: relative tolerance on the displacement (None: fixed)
+    atol: float = 0.0  # adaptive: absolute tolerance on the displacement (length units)
+    dt_min: float | None = None  # adaptive: smallest step before the run fails (None: 1e-12 t_end)
+    dt_max: float | None = None  # adaptive: largest step (None: t_end / 10)
+    times: tuple[float, ...] | None = None  # frozen: the instants to visit (0 and t_end included)
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the steps are chosen by the error controller."""
+        return self.rtol is not None
+
+    @property
+    def mode(self) -> str:
+        """``"adaptive"``, ``"frozen"`` or ``"fixed"``."""
+        return "adaptive" if self.adaptive else "frozen" if self.times is not None else "fixed"
+
+    @property
+    def smallest_step(self) -> float:
+        """The adaptive controller's smallest step (``dt_min`` or its default)."""
+        return self.dt_min if self.dt_min is not None else 1e-12 * self.t_end
+
+    @property
+    def largest_step(self) -> float:
+        """The adaptive controller's largest step (``dt_max`` or its default)."""
+        return self.dt_max if self.dt_max is not None else 0.1 * self.t_end
+
+    @classmethod
+    def frozen(cls, times: Any, t_end: float | None = None) -> TimeGrid:
+        """A grid visiting exactly ``times`` (e.g. the ``t`` column of an adaptive run)."""
+        ts = tuple(sorted({float(t) for t in times}))
+        end = ts[-1] if t_end is None else float(t_end)
+        steps = [b - a for a, b in zip(ts[:-1], ts[1:])]
+        return cls(end, min(steps) if steps else end, times=ts)
 
     def validate(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"dt must be > 0, got dt={self.dt}")
         if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
             raise ValueError(f"t_end must be >= dt={self.dt}, got t_end={self.t_end}")
-        steps = self.t_end / self.dt
-        if steps > MAX_STEPS:
-            raise ValueError(f"dt={self.dt:g} and t_end={self.t_end:g} make {steps:.3g} steps, "
-                             f"more than the limit {MAX_STEPS:.0e}: choose a larger dt")
         n = self.grade_after_jumps
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
             raise ValueError(f"grade_after_jumps must be an integer >= 0, got "
@@ -122,6 +162,41 @@ class TimeGrid:
         r = self.grade_ratio
         if not (isinstance(r, (int, float)) and math.isfinite(r) and r >= 1.0):
             raise ValueError(f"grade_ratio must be a finite number >= 1, got grade_ratio={r!r}")
+        if self.adaptive:
+            self._validate_adaptive()
+        elif self.times is not None:
+            self._validate_times()
+        else:
+            steps = self.t_end / self.dt
+            if steps > MAX_STEPS:
+                raise ValueError(f"dt={self.dt:g} and t_end={self.t_end:g} make {steps:.3g} "
+                                 f"steps, more than the limit {MAX_STEPS:.0e}: choose a larger dt")
+
+    def _validate_adaptive(self) -> None:
+        rt = self.rtol
+        if isinstance(rt, bool) or not (isinstance(rt, (int, float)) and 1e-12 <= rt <= 0.5):
+            raise ValueError(f"rtol must be a number in [1e-12, 0.5], got rtol={rt!r}")
+        if not (math.isfinite(self.atol) and self.atol >= 0):
+            raise ValueError(f"atol must be >= 0, got atol={self.atol}")
+        lo, hi = self.smallest_step, self.largest_step
+        if not (math.isfinite(lo) and 0 < lo <= self.dt):
+            raise ValueError(f"dt_min must lie in (0, dt={self.dt:g}], got dt_min={lo:g}")
+        if not (math.isfinite(hi) and self.dt <= hi <= self.t_end):
+            raise ValueError(f"dt_max must lie in [dt={self.dt:g}, t_end={self.t_end:g}], "
+                             f"got dt_max={hi:g}")
+        if self.grade_after_jumps or self.times is not None:
+            raise ValueError("rtol (adaptive steps) excludes grade_after_jumps and times, got "
+                             f"grade_after_jumps={self.grade_after_jumps}, times={self.times}")
+
+    def _validate_times(self) -> None:
+        ts = self.times or ()
+        if len(ts) < 2 or ts[0] != 0.0 or ts[-1] != self.t_end:
+            raise ValueError(f"times must run from 0 to t_end={self.t_end:g}, got "
+                             f"{len(ts)} instants")
+        if any(not math.isfinite(b) or b <= a for a, b in zip(ts[:-1], ts[1:])):
+            raise ValueError("times must be finite and strictly increasing")
+        if len(ts) > MAX_STEPS:
+            raise ValueError(f"times has {len(ts)} instants, more than the limit {MAX_STEPS:.0e}")
 
     def substeps(self, length: float) -> list[float]:
         """The graded sub-step lengths of an interval of ``length`` (smallest first)."""
@@ -131,11 +206,21 @@ class TimeGrid:
         return [length * wk / total for wk in w]
 
     def instants(self, histories: list[TimeFunction]) -> list[tuple[float, bool]]:
-        """(time, after_jump) pairs from t = 0, in order, the first being the initial state."""
+        """(time, after_jump) pairs from t = 0, in order, the first being the initial state
+        (fixed and frozen grids; an adaptive grid is decided while it runs)."""
+        if self.adaptive:
+            raise ValueError("an adaptive time grid has no instants before it runs")
+        jumps = {t for h in histories for t in h.jumps if 0.0 <= t <= self.t_end}
+        bps = {t for h in histories for t in h.breakpoints if 0.0 <= t <= self.t_end}
+        if self.times is not None:  # the given instants, and every breakpoint
+            out_f: list[tuple[float, bool]] = []
+            for t in sorted(set(self.times) | bps):
+                out_f.append((t, False))
+                if t in jumps:
+                    out_f.append((t, True))
+            return out_f
         n = max(1, int(round(self.t_end / self.dt)))
         tol = 1e-9 * self.dt
-        bps = {t for h in histories for t in h.breakpoints if 0.0 <= t <= self.t_end}
-        jumps = {t for h in histories for t in h.jumps if 0.0 <= t <= self.t_end}
         # the uniform grid, minus points within round-off of a breakpoint (kept exact)
         uniform = [min(i * self.dt, self.t_end) for i in range(n + 1)] + [self.t_end]
         times = sorted({t for t in uniform if all(abs(t - b) > tol for b in bps)} | bps)

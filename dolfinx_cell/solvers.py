@@ -9,6 +9,7 @@ what was done, so tests can assert that a scene did only the work it needs.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -37,6 +38,8 @@ class Counters:
     newton_iterations: int = 0  # Newton iterations of nonlinear steps (penalty contact)
     active_set_iterations: int = 0  # active-set iterations (contact by multipliers)
     step_cuts: int = 0  # steps halved after a failed contact solve
+    cache_hits: int = 0  # steps that reused a cached factorization (adaptive grids)
+    rejected_steps: int = 0  # adaptive steps rejected by the error controller and retried
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -67,7 +70,14 @@ def lu_ksp(comm: Any, A: Any, prefix: str | None = None) -> Any:
 
 
 class LinearSolver:
-    """Assemble ``a`` once, factorize once, and solve for many right-hand sides."""
+    """Assemble ``a`` once, factorize once, and solve for many right-hand sides.
+
+    With :meth:`enable_cache` (adaptive time grids) the solver keeps the factorized
+    matrices of up to ``cache_size`` step lengths, least recently used first out, and
+    :meth:`select` switches to a kept one without assembly or factorization.
+    """
+
+    cache_size = 32  # factorized step matrices kept by an enabled cache (a memory bound)
 
     def __init__(self, a: Any, L: Any, bcs: list, u: Any, counters: Counters, prefix: str):
         self.a = fem.form(a)
@@ -83,6 +93,51 @@ class LinearSolver:
         self._mass: Any = None  # optional matrix added as mass_shift·mass to A (inertia)
         self._mass_shift = 0.0  # its factor (4/Δt² for Newmark)
         self._rhs_hook: Any = None  # optional callable(b) adding to the RHS before set_bc
+        self._prefix = prefix
+        self._key: Any = None  # the key of the current matrix (cache enabled)
+        self._cache: OrderedDict[Any, tuple[Any, Any, float]] | None = None
+
+    @property
+    def caching(self) -> bool:
+        """Whether factorizations are kept by key (:meth:`enable_cache`)."""
+        return self._cache is not None
+
+    def enable_cache(self) -> None:
+        """Keep factorized matrices by key from now on (see :meth:`select`)."""
+        if self._cache is None:
+            self._cache = OrderedDict()
+
+    def select(self, key: Any) -> None:
+        """Make the matrix of ``key`` current: the one in use, a kept factorization (a
+        cache hit), or a fresh matrix assembled and factorized at the next solve. The
+        matrix in use is kept if it is factorized; the least recently used beyond
+        ``cache_size`` is destroyed."""
+        cache = self._cache
+        if cache is None:
+            raise RuntimeError("select() needs enable_cache()")
+        if key == self._key and self._matrix_current:
+            return
+        keep = self._key is not None and self._matrix_current and not self._needs_factor
+        if key in cache:
+            if keep:
+                cache[self._key] = (self.A, self.ksp, self._mass_shift)
+            else:
+                self.ksp.destroy()
+                self.A.destroy()
+            self.A, self.ksp, self._mass_shift = cache.pop(key)
+            self._matrix_current, self._needs_factor = True, False
+            self.counters.cache_hits += 1
+        else:
+            if keep:  # the matrix in use stays factorized in the cache; a new one for key
+                cache[self._key] = (self.A, self.ksp, self._mass_shift)
+                self.A = fem_petsc.create_matrix(self.a)
+                self.ksp = lu_ksp(self.u.function_space.mesh.comm, self.A, self._prefix)
+            self._matrix_current = False  # (a never-factorized matrix is reused as storage)
+        self._key = key
+        while len(cache) > self.cache_size - 1:
+            _, (A, ksp, _s) = cache.popitem(last=False)
+            ksp.destroy()
+            A.destroy()
 
     @property
     def matrix_current(self) -> bool:
@@ -157,6 +212,9 @@ class LinearSolver:
 
     def destroy(self) -> None:
         """Free the PETSc objects."""
+        for A, ksp, _s in (self._cache or {}).values():
+            ksp.destroy()
+            A.destroy()
         self.ksp.destroy()
         self.A.destroy()
         self.b.destroy()
