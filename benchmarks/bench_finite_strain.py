@@ -59,7 +59,7 @@ def newton_iteration_cost(h: float) -> dict:
 
 def pipette(quick: bool) -> dict:
     """The finite-strain pipette (25 dyn/cm²) and the small-strain one, same process."""
-    base = PipetteParams(h=0.3, h_surface=0.15) if quick else PipetteParams()
+    base = PipetteParams(h=0.3, h_surface=0.15, dt=0.5) if quick else PipetteParams(dt=0.5)
     run_pipette(replace(base, t_hold=2.0))  # warm the JIT of both kinematics
     run_pipette(replace(base, t_hold=2.0, kinematics="small-strain"))
     t0 = time.perf_counter()
@@ -80,7 +80,7 @@ def per_step_iterations(quick: bool) -> dict:
     """Newton iterations of every step of the finite-strain pipette."""
     from dolfinx_cell.scenes.pipette import pipette_scene
 
-    p = PipetteParams(h=0.3, h_surface=0.15) if quick else PipetteParams()
+    p = PipetteParams(h=0.3, h_surface=0.15, dt=0.5) if quick else PipetteParams(dt=0.5)
     sim = make_simulation(pipette_scene(p))
     counts: list[int] = []
     last = [0]

@@ -37,7 +37,7 @@ from dolfinx_cell.scenes.pipette import PipetteParams, ValidityStop, run_pipette
 comm = MPI.COMM_WORLD
 quick = demo_support.quick()
 out = demo_support.out_dir("demo_pipette", comm)
-base = replace(PipetteParams(dt=2.0, h=0.3, h_surface=0.15) if quick else PipetteParams(),
+base = replace(PipetteParams(dt=2.0, h=0.3, h_surface=0.15) if quick else PipetteParams(dt=0.5),
                kinematics="small-strain")  # the finite-strain default comes later
 t0 = time.perf_counter()
 # -

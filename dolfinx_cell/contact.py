@@ -141,6 +141,10 @@ class ContactSimulation(Simulation):
     def _build_method(self) -> None:
         """Method-specific set-up (none for the multipliers)."""
 
+    def state_attributes(self) -> tuple[str, ...]:
+        """The state also holds the active set, its walls and multipliers."""
+        return (*super().state_attributes(), "_act", "_obs", "_lam", "last")
+
     # ------------------------------------------------------------------ node data
     def _node_u(self) -> np.ndarray:
         return self.u.x.array.reshape(-1, 2)[self._cn]

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import ufl
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
@@ -60,6 +61,10 @@ class NewmarkSimulation(Simulation):
         self._known = fem.Function(self.V, name="newmark_known")
         self._tmp = M.createVecLeft()
         self.solver.add_mass(M, self._add_inertia)
+
+    def state_arrays(self) -> list[np.ndarray]:
+        """The state also holds the Newmark displacement, velocity and acceleration."""
+        return [*super().state_arrays(), self.u_n.x.array, self.v_n.x.array, self.a_n.x.array]
 
     def _add_inertia(self, b: Any) -> None:
         """b += M (c u^n + (4/Δt) v^n + a^n), the inertia of the known state."""

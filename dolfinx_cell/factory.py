@@ -59,6 +59,9 @@ def simulation_class(scene: Scene) -> type:
             raise ValueError(f"scene {scene.name!r}: kinematics='updated' (the thesis's scheme) "
                              "supports quasistatic scenes without contact and laws without a "
                              "parallel dashpot")
+        if scene.time is not None and scene.time.adaptive:
+            raise ValueError(f"scene {scene.name!r}: kinematics='updated' moves the mesh in "
+                             "every step and runs on fixed steps; give dt instead of rtol")
         from .updated import UpdatedMeshSimulation
 
         return UpdatedMeshSimulation

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
@@ -81,6 +82,10 @@ class MixedSimulation(Simulation):
         L = self._load_form(v, w) + ufl.inner(ufl.as_vector([0.0, 0.0]), v) * w * self.dx
         self.solver = LinearSolver(a, L, self.bcs, self.w, self.counters,
                                    prefix=f"{sc.name}_mixed_")
+
+    def state_arrays(self) -> list[np.ndarray]:
+        """The state also holds the mixed (u, p) unknown."""
+        return [*super().state_arrays(), self.w.x.array]
 
     def _sync(self) -> None:
         """Copy the displacement part of (u, p) into ``self.u``."""

@@ -46,12 +46,15 @@ class NonlinearSimulation(Simulation):
         super().__init__(scene, comm, body)
 
     def _viscous_stress(self) -> Any:
-        """S_v = J F⁻¹ [η∞ D(1, ν) sym(Ḟ F⁻¹)] F⁻ᵀ, Ḟ = a (F − Fⁿ) + c (Fⁿ⁻¹ − Fⁿ)."""
+        """S_v = J F⁻¹ [η∞ D(1, ν) sym(Ḟ F⁻¹)] F⁻ᵀ, Ḟ = a (F − Fⁿ) + c (Fⁿ⁻¹ − Fⁿ)
+        [+ c₂ (Fⁿ⁻² − Fⁿ) on adaptive grids]."""
         h, kin = self.history, self.kin
         F = kin.deformation_gradient(self.u)
         Fn = kin.deformation_gradient(self.u_old)
         Fo = kin.deformation_gradient(self.u_older)
         Fdot = h.rate_a * (F - Fn) + h.rate_c * (Fo - Fn)
+        if self.u_oldest is not None:
+            Fdot = Fdot + h.rate_c2 * (kin.deformation_gradient(self.u_oldest) - Fn)
         Finv = ufl.inv(F)
         L = Fdot * Finv
         d = 0.5 * (L + L.T)
@@ -78,6 +81,10 @@ class NonlinearSimulation(Simulation):
         self._det_f = self.rule.compile(ufl.det(kin.deformation_gradient(u)))
         self.solver = NewtonSolver(R, J, u, self.bcs, self.counters, prefix=f"{sc.name}_",
                                    admissible=self.admissible)
+
+    def state_attributes(self) -> tuple[str, ...]:
+        """The state also holds the load factors of the last solve (continuation)."""
+        return (*super().state_attributes(), "_loads_before")
 
     def admissible(self) -> bool:
         """Whether det F > 0 at every quadrature point of every rank (no inverted cell)."""

@@ -122,8 +122,8 @@ class Simulation:
         self._has_dashpot = sc.material.has_dashpot  # evaluated once, not per step
         self._has_history = int(sc.material.has_history)
         # array pairs copied after each step, oldest first (views of the Functions' arrays)
-        pairs = [(self.u_oldest, self.u_older), (self.u_older, self.u_old), (self.u_old, self.u)]
-        self._shifts = [(d.x.array, s.x.array) for d, s in pairs if d is not None]
+        chain = [f for f in (self.u_oldest, self.u_older, self.u_old, self.u) if f is not None]
+        self._shifts = [(d.x.array, s.x.array) for d, s in zip(chain[:-1], chain[1:])]
         self._build_bcs()
         self._build_forms()
 
@@ -314,28 +314,31 @@ class Simulation:
         return out
 
     # ------------------------------------------------------------------ state
-    #: attributes that, with the arrays of :meth:`_state_arrays`, make the state of a run
-    state_attributes: tuple[str, ...] = ("t", "_dt_prev", "_dt_prev2", "_after_jump")
+    def state_attributes(self) -> tuple[str, ...]:
+        """Attributes that, with :meth:`state_arrays`, make the state of a run (subclasses
+        with more state extend both)."""
+        return ("t", "_dt_prev", "_dt_prev2", "_after_jump")
 
-    def _state_arrays(self) -> list[np.ndarray]:
+    def state_arrays(self) -> list[np.ndarray]:
         """The arrays (restored in place) of the state: displacements and their past."""
         fs = (self.u, self.u_old, self.u_older, self.u_oldest)
         return [f.x.array for f in fs if f is not None]
 
     def snapshot(self) -> dict[str, Any]:
         """A copy of the state after the last step (see :meth:`restore`)."""
-        return {"arrays": [a.copy() for a in self._state_arrays()],
+        return {"arrays": [a.copy() for a in self.state_arrays()],
                 "history": self.history.state(),
-                "attributes": {k: copy.copy(getattr(self, k)) for k in self.state_attributes}}
+                "attributes": {k: copy.deepcopy(getattr(self, k))
+                               for k in self.state_attributes()}}
 
     def restore(self, saved: dict[str, Any]) -> None:
         """Return to a :meth:`snapshot`: a rejected or trial step leaves no trace in the
         displacements, the internal variables, the step lengths or the loads."""
-        for a, v in zip(self._state_arrays(), saved["arrays"]):
+        for a, v in zip(self.state_arrays(), saved["arrays"]):
             np.copyto(a, v)
         self.history.restore(saved["history"])
         for k, v in saved["attributes"].items():
-            setattr(self, k, copy.copy(v))
+            setattr(self, k, copy.deepcopy(v))
         self._set_loads(self.t, self._after_jump)
 
     # ------------------------------------------------------------------ queries

@@ -36,11 +36,28 @@ def table(scene: str, result: dict[str, Any], rows: Sequence[Row], out: str | No
     width = max((len(label) for label, _, _ in shown), default=0)
     lines += [f"  {label:<{width}}  {value}{' ' + unit if unit else ''}"
               for label, value, unit in shown]
+    steps = _steps(result.get("time_stepping"))
+    if steps:
+        lines.append(f"  {steps}")
     if result.get("stopped"):
         lines.append(f"  stopped: {result['stopped']}")
     if out is not None:
         lines.append(f"  files in {out}/: {scene}.json, {scene}.csv, {scene}.xdmf (ParaView)")
     return "\n".join(lines)
+
+
+def _steps(ts: Any) -> str:
+    """One line on the time steps of a run (empty for a static scene)."""
+    if not isinstance(ts, dict) or ts.get("mode") in (None, "static") or not ts.get("steps"):
+        return ""
+    span = f"Δt in [{_fmt(ts['dt_smallest'])}, {_fmt(ts['dt_largest'])}]"
+    if ts["mode"] == "adaptive":
+        est = _fmt(ts["error_estimate_max"])
+        return (f"time steps: {ts['steps']} adaptive at rtol={ts['rtol']:g}, {span}, "
+                f"{ts['rejected']} rejected, local error estimate ≤ {est}")
+    if ts["mode"] == "fixed":
+        return f"time steps: {ts['steps']} fixed (dt={_fmt(ts['dt'])}), {span}"
+    return f"time steps: {ts['steps']} on a frozen grid, {span}"
 
 
 def as_json(result: dict[str, Any]) -> str:

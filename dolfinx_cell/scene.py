@@ -121,6 +121,23 @@ class TimeGrid:
     dt_min: float | None = None  # adaptive: smallest step before the run fails (None: 1e-12 t_end)
     dt_max: float | None = None  # adaptive: largest step (None: t_end / 10)
     times: tuple[float, ...] | None = None  # frozen: the instants to visit (0 and t_end included)
+    stops: tuple[float, ...] = ()  # adaptive: more times to land on (breakpoints are already)
+
+    #: the first step of an adaptive grid made by :meth:`make`, as a fraction of t_end
+    FIRST_STEP = 1e-4
+
+    @classmethod
+    def make(cls, t_end: float, dt: float | None, rtol: float | None,
+             stops: tuple[float, ...] = ()) -> TimeGrid:
+        """The grid of a scene's parameters: fixed steps of ``dt`` when it is given, else
+        adaptive steps at ``rtol`` starting from ``FIRST_STEP·t_end`` and landing on
+        ``stops`` (e.g. the times of a map or of the output fields)."""
+        if dt is not None:
+            return cls(t_end, dt)
+        if rtol is None:
+            raise ValueError("give dt (fixed steps) or rtol (adaptive steps), got neither")
+        return cls(t_end, cls.FIRST_STEP * t_end, rtol=rtol,
+                   stops=tuple(sorted({float(t) for t in stops if 0.0 < t < t_end})))
 
     @property
     def adaptive(self) -> bool:

@@ -178,7 +178,7 @@ def _targets(sim: Any, grid: Any) -> tuple[list[float], set[float]]:
     jumps = {t for h in hists for t in h.jumps if 0.0 <= t <= T}
     times = {t for h in hists for t in h.breakpoints if 0.0 < t <= T}
     xdmf = sim.scene.outputs.xdmf_times or ()
-    times |= {float(t) for t in xdmf if 0.0 < t < T}
+    times |= {float(t) for t in (*xdmf, *grid.stops) if 0.0 < t < T}
     times.add(T)
     return sorted(times), jumps
 

@@ -10,14 +10,33 @@ import dataclasses
 import math
 import numbers
 
-__all__ = ["DEGREE_MAX", "MAGNITUDE_MAX", "MAGNITUDE_MIN", "N_MAX", "check_even_n", "check_finite",
-           "check_int", "check_magnitudes", "check_nu", "check_positive", "check_unused"]
+__all__ = ["DEGREE_MAX", "MAGNITUDE_MAX", "MAGNITUDE_MIN", "N_MAX", "RTOL_DEFAULT", "check_even_n",
+           "check_finite", "check_int", "check_magnitudes", "check_nu", "check_positive",
+           "check_steps", "check_unused"]
 
 
 #: the largest load exponent n of σ0 cosⁿθ (beyond it the load is a point force in effect)
 N_MAX = 100
 #: the largest Lagrange degree a scene accepts
 DEGREE_MAX = 4
+#: the default tolerance of adaptive time steps: the displacement's local error per step
+#: relative to its largest value (the global error measured stays below it, see stepping)
+RTOL_DEFAULT = 1e-3
+
+
+def check_steps(dt: object, rtol: object, dt_max: float, where: str = "") -> None:
+    """``dt`` is None (adaptive steps) or a step in (0, dt_max]; ``rtol`` lies in
+    [1e-12, 0.5] and is left at its default when ``dt`` is given."""
+    if dt is not None and (isinstance(dt, bool) or not isinstance(dt, numbers.Real)
+                           or not (math.isfinite(float(dt)) and 0 < float(dt) <= dt_max)):
+        raise ValueError(f"dt must lie in (0, {dt_max:g}]{where} or be none (adaptive steps), "
+                         f"got dt={dt}")
+    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) \
+            or not 1e-12 <= float(rtol) <= 0.5:
+        raise ValueError(f"rtol must be a number in [1e-12, 0.5], got rtol={rtol}")
+    if dt is not None and rtol != RTOL_DEFAULT:
+        raise ValueError(f"rtol={rtol:g} has no effect with a fixed dt={dt:g} (give one of "
+                         "them: dt for fixed steps, rtol for adaptive steps)")
 
 
 def check_even_n(n: object, name: str = "n") -> int:

@@ -84,7 +84,8 @@ def test_main_json():
     (["--model", "kv", "--E", "-2"], "E=-2"), (["--model", "kv", "--eta", "0"], "eta=0"),
     (["--model", "3pf", "--k", "0"], "k=0"), (["--nu", "0.5"], "nu=0.5"),
     (["--nu", "-1"], "nu=-1"), (["--dt", "0"], "dt=0"), (["--dt", "-1"], "dt=-1"),
-    (["--t-end", "0.1"], "t_end=0.1"), (["--model", "prony", "--prony-terms", "1,-2"], "tau"),
+    (["--dt", "0.5", "--t-end", "0.1"], "t_end"),
+    (["--model", "prony", "--prony-terms", "1,-2"], "tau"),
     (["--t-off", "100"], "t_off=100"), (["--l-step", "-1"], "l_step=-1"),
 ])
 def test_validation_one_line(argv, needle):

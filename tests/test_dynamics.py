@@ -26,7 +26,7 @@ def test_fig_3_10_density_limits():
     With ωΔt ≫ 1 the average-acceleration rule is neutral (|λ| = 1, λ → −1), so the load
     ramp's kinks excite a step-to-step oscillation whose amplitude is ∝ ρ/(E Δt²).
     """
-    p = BlockParams(l_step=1, t_end=20.0)  # the thesis's load step
+    p = BlockParams(l_step=1, dt=0.5, t_end=20.0)  # the thesis's load step
     e_qs = np.array(run_block(p)["strain_zz"])
     d4, c4 = _deviation(1e-4, p, e_qs)
     d6, _ = _deviation(1e-6, p, e_qs)

@@ -81,7 +81,7 @@ def test_fluid_long_load_creeps_linearly():
 
 def test_nearly_incompressible_block():
     for nu in (0.49, 0.499):
-        r = run_block(BlockParams(nu=nu))
+        r = run_block(BlockParams(nu=nu, dt=0.5))
         assert r["max_rel_error"] <= 0.25 * (0.5 / TAU_C) ** 2
         assert r["lateral_ratio_error"] < 1e-10
 

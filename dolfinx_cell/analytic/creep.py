@@ -153,6 +153,39 @@ class CreepCompliance:
         return np.where(t_arr >= 0.0, out, 0.0)
 
 
+    def integral(self, t: np.ndarray) -> np.ndarray:
+        """``I(t) = ∫_0^t J(s) ds`` (0 for t ≤ 0): the response to a unit stress rate."""
+        tp = np.maximum(np.asarray(t, dtype=float), 0.0)
+        out = self.j0 * tp
+        for w, lam in zip(self.weights, self.rates):
+            if lam == 0.0:
+                out = out + 0.5 * w * tp**2
+            else:
+                out = out + w * (tp / lam + np.expm1(-lam * tp) / lam**2)
+        return out
+
+    def piecewise_linear(self, t: np.ndarray, times: Sequence[float],
+                         values: Sequence[float]) -> np.ndarray:
+        """The strain under a stress that interpolates ``values`` at ``times`` linearly,
+        is 0 before ``times[0]`` and constant after the last time; a repeated time is a
+        jump (Boltzmann superposition of J over the jumps and of I over the kinks)."""
+        ts, vs = np.asarray(times, dtype=float), np.asarray(values, dtype=float)
+        t_arr = np.asarray(t, dtype=float)
+        out = vs[0] * self(t_arr - ts[0])
+        slope_before = 0.0
+        for i in range(len(ts) - 1):
+            dt_i = ts[i + 1] - ts[i]
+            if dt_i == 0.0:  # a jump at ts[i]
+                out = out + (vs[i + 1] - vs[i]) * self(t_arr - ts[i])
+                slope = 0.0
+            else:
+                slope = (vs[i + 1] - vs[i]) / dt_i
+            if slope != slope_before or dt_i == 0.0:
+                out = out + (slope - slope_before) * self.integral(t_arr - ts[i])
+            slope_before = slope
+        return out - slope_before * self.integral(t_arr - ts[-1])
+
+
 def creep_compliance(params: PronyParameters) -> CreepCompliance:
     """Exact creep compliance of a generalized Maxwell model.
 

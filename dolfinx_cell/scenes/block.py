@@ -20,6 +20,10 @@ and the closed form integrates the creep compliance over that rise exactly. Beca
 rise shortens with Δt, the strain of a law with a dashpot (KV, 3pF) has a curvature
 O(1/Δt) there, and the error of those laws is then first order in Δt (≈ 1 % at Δt = 0.5
 for the defaults); the SLS stays second order. Use ``l_step = 0`` for convergence studies.
+
+Time steps: adaptive by default (``dt`` none), at the tolerance ``rtol`` on the
+displacement (:mod:`dolfinx_cell.stepping`); a fixed ``dt`` (the thesis's 0.5 for
+Table 3.1) gives uniform steps, needed for the load step and for graded steps.
 """
 
 from __future__ import annotations
@@ -48,7 +52,15 @@ from ..meshes import MeshSpec
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
-from ..validation import DEGREE_MAX, check_int, check_magnitudes, check_nu, check_unused
+from ..validation import (
+    DEGREE_MAX,
+    RTOL_DEFAULT,
+    check_int,
+    check_magnitudes,
+    check_nu,
+    check_steps,
+    check_unused,
+)
 
 __all__ = ["BlockParams", "BlockStrains", "MODELS", "Params", "block_material",
            "block_scene", "exact_strain", "load_history", "run", "run_block", "summarize"]
@@ -78,7 +90,8 @@ class BlockParams:
     eta2: float = 2.0  # 3pF/Burgers Kelvin–Voigt dashpot
     prony_terms: tuple[tuple[float, float], ...] = ((0.2, 10.0), (0.1, 1.0))  # (E_j, τ_j) pairs
     nu: float = 0.49  # Poisson ratio
-    dt: float = 0.5  # time step
+    dt: float | None = None  # fixed time step (none: adaptive steps at rtol)
+    rtol: float = RTOL_DEFAULT  # adaptive steps: local error of u relative to max |u|
     t_end: float = 60.0  # end time
     t_off: float | None = None  # unloading time (None: creep only)
     l_step: int = 0  # load rises over l_step steps (thesis: 1); 0 = ideal jump
@@ -119,14 +132,17 @@ class BlockParams:
         if not (math.isfinite(self.sigma0) and self.sigma0 != 0):
             raise ValueError(f"sigma0 must be finite and non-zero (errors are relative to the "
                              f"creep strain), got sigma0={self.sigma0}")
-        if not (math.isfinite(self.dt) and self.dt > 0):
-            raise ValueError(f"dt must be > 0, got dt={self.dt}")
-        if not (math.isfinite(self.t_end) and self.t_end >= self.dt):
-            raise ValueError(f"t_end must be >= dt={self.dt}, got t_end={self.t_end}")
+        if not (math.isfinite(self.t_end) and self.t_end > 0):
+            raise ValueError(f"t_end must be > 0, got t_end={self.t_end}")
+        check_steps(self.dt, self.rtol, self.t_end, " (t_end)")
         if self.t_off is not None and not 0 < self.t_off < self.t_end:
             raise ValueError(f"t_off must lie in (0, t_end={self.t_end}), got t_off={self.t_off}")
         if not (isinstance(self.l_step, int) and self.l_step >= 0):
             raise ValueError(f"l_step must be an integer >= 0, got l_step={self.l_step}")
+        if self.l_step and self.dt is None:
+            raise ValueError(f"l_step={self.l_step} (a rise over l_step steps) needs a fixed dt")
+        if self.grade and self.dt is None:
+            raise ValueError(f"grade={self.grade} grades fixed steps and needs a fixed dt")
         if self.h * self.width > min(self.width, self.height):
             raise ValueError(f"h (a fraction of width) must not exceed min(1, height/width), "
                              f"got h={self.h}")
@@ -137,7 +153,7 @@ class BlockParams:
     @property
     def rise(self) -> float:
         """Duration of the load rise (0 for a jump)."""
-        return self.l_step * self.dt
+        return self.l_step * self.dt if self.dt is not None else 0.0
 
 
 def block_material(p: BlockParams) -> GeneralizedMaxwell:
@@ -157,7 +173,8 @@ def load_history(p: BlockParams) -> TimeFunction:
     """The load factor f(t): a jump at 0 (and at t_off), or the thesis's L_step ramp."""
     if p.l_step == 0:
         return step(0.0, p.t_off)
-    return load_step(0.0, p.t_off, p.dt, p.l_step)
+    dt = p.dt if p.dt is not None else 0.0  # (validated: a rise needs a fixed dt)
+    return load_step(0.0, p.t_off, dt, p.l_step)
 
 
 def block_scene(p: BlockParams = BlockParams(), material: GeneralizedMaxwell | None = None,
@@ -170,23 +187,12 @@ def block_scene(p: BlockParams = BlockParams(), material: GeneralizedMaxwell | N
         material=material if material is not None else block_material(p),
         loads=(NormalTraction(("top",), p.sigma0, load_history(p), label="σ0"),),
         constraints=(Symmetry("axis", 0), Symmetry("bottom", 1)),
-        time=TimeGrid(p.t_end, p.dt, grade_after_jumps=p.grade),
+        time=(TimeGrid(p.t_end, p.dt, grade_after_jumps=p.grade) if p.dt is not None
+              else TimeGrid.make(p.t_end, None, p.rtol)),
         density=density,
         discretization=Discretization(degree=p.degree, kinematics=p.kinematics),
         outputs=outputs,
     )
-
-
-def _integrated_compliance(c: Any, t: np.ndarray) -> np.ndarray:
-    """∫_0^t J(s) ds for a :class:`CreepCompliance` (0 for t ≤ 0)."""
-    tp = np.maximum(np.asarray(t, dtype=float), 0.0)
-    out = c.j0 * tp
-    for w, lam in zip(c.weights, c.rates):
-        if lam == 0.0:
-            out = out + 0.5 * w * tp**2
-        else:
-            out = out + w * (tp / lam + np.expm1(-lam * tp) / lam**2)
-    return out
 
 
 def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) -> np.ndarray:
@@ -208,8 +214,7 @@ def exact_strain(p: BlockParams, t: np.ndarray, left: np.ndarray | None = None) 
                   for b in m.branches),
             as_field(m.eta_inf).value(0.0)))
         r = p.rise
-        ramp = lambda t0: (_integrated_compliance(c, t - t0)  # noqa: E731
-                           - _integrated_compliance(c, t - t0 - r)) / r
+        ramp = lambda t0: (c.integral(t - t0) - c.integral(t - t0 - r)) / r  # noqa: E731
         out = ramp(0.0)
         if p.t_off is not None:
             out = out - ramp(p.t_off)

@@ -53,7 +53,7 @@ from ..scene import (
     Scene,
     TimeGrid,
 )
-from ..validation import check_magnitudes, check_nu, check_unused
+from ..validation import RTOL_DEFAULT, check_magnitudes, check_nu, check_steps, check_unused
 from .pipette_output import ShapeAlbum, deformed_triangles
 
 __all__ = ["DYN_PER_CM2", "FLAGS", "Params", "PipetteObserver", "PipetteParams",
@@ -86,7 +86,8 @@ class PipetteParams:
     h: float = 0.2  # interior mesh size / R
     h_surface: float = 0.1  # mesh size at the cell surface / R
     degree: int = 2  # Lagrange degree
-    dt: float = 0.5  # time step (s)
+    dt: float | None = None  # fixed time step (s) (none: adaptive steps at rtol)
+    rtol: float = RTOL_DEFAULT  # adaptive steps: local error of u relative to max |u|
     dt_min: float = 1e-3  # smallest step after halving (s)
     max_iterations: int = 50  # active-set / Newton iterations per step
     strain_limit: float = 0.1  # small-strain validity: max principal |ε| allowed
@@ -110,7 +111,7 @@ class PipetteParams:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {name}={v}")
 
-        for name in ("radius", "E", "eta", "t_hold", "tau", "h", "h_surface", "dt", "dt_min",
+        for name in ("radius", "E", "eta", "t_hold", "tau", "h", "h_surface", "dt_min",
                      "penalty_factor", "strain_limit"):
             pos(name)
         if not 1.0 <= self.penalty_factor <= 1e8:  # below: it does not hold the cell;
@@ -139,9 +140,9 @@ class PipetteParams:
         if self.h > 1.0 or self.h_surface > self.h:
             raise ValueError(f"need h_surface <= h <= 1 (fractions of the radius), got "
                              f"h={self.h}, h_surface={self.h_surface}")
-        if self.dt > self.t_hold or self.dt_min > self.dt:
-            raise ValueError(f"need dt_min <= dt <= t_hold, got dt={self.dt}, "
-                             f"dt_min={self.dt_min}, t_hold={self.t_hold}")
+        check_steps(self.dt, self.rtol, self.t_hold, " (t_hold)")
+        if self.dt is not None and self.dt_min > self.dt:
+            raise ValueError(f"need dt_min <= dt, got dt={self.dt}, dt_min={self.dt_min}")
         if not isinstance(self.degree, int) or self.degree not in (1, 2):
             raise ValueError(f"degree must be 1 or 2, got degree={self.degree}")
 
@@ -200,7 +201,7 @@ def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
         constraints=(Symmetry("axis", 0),),
         obstacles=(p.cone(),),
         contact=contact_settings(p),
-        time=TimeGrid(p.t_end, p.dt),
+        time=TimeGrid.make(p.t_end, p.dt, p.rtol),
         discretization=Discretization(degree=p.degree, kinematics=p.kinematics),
         outputs=outputs,
         units="physical",

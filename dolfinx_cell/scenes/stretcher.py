@@ -44,10 +44,12 @@ from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
 from ..validation import (
     DEGREE_MAX,
+    RTOL_DEFAULT,
     check_even_n,
     check_int,
     check_magnitudes,
     check_nu,
+    check_steps,
     check_unused,
 )
 
@@ -93,7 +95,8 @@ class StretcherParams:
     nucleus_material: tuple[float, float, float] = (600.0, 1.0e5, 75.0)  # nucleus k, η1, η2
     nu: float = 0.49  # Poisson ratio of every region
     t_end: float = 6.0  # total simulated time (s)
-    dt: float = 0.05  # time step (s)
+    dt: float | None = None  # fixed time step (s) (none: adaptive steps at rtol)
+    rtol: float = RTOL_DEFAULT  # adaptive steps: local error of u relative to max |u|
     h: float = 0.2  # interior mesh size / R
     h_surface: float | None = None  # mesh size at the surface / R (None: h)
     degree: int = 2  # Lagrange degree of the displacement
@@ -118,8 +121,7 @@ class StretcherParams:
             raise ValueError(f"t_load must be > 0, got t_load={self.t_load}")
         if not (math.isfinite(self.t_end) and self.t_end > self.t_load):
             raise ValueError(f"t_end must be > t_load={self.t_load}, got t_end={self.t_end}")
-        if not (math.isfinite(self.dt) and 0 < self.dt <= self.t_load):
-            raise ValueError(f"dt must lie in (0, t_load={self.t_load}], got dt={self.dt}")
+        check_steps(self.dt, self.rtol, self.t_load, " (t_load)")
         if not (math.isfinite(self.alpha) and self.alpha >= 0):
             raise ValueError(f"alpha must be >= 0, got alpha={self.alpha}")
         if self.profile not in FORMS:
@@ -157,9 +159,12 @@ class StretcherParams:
             self._check_instant("xdmf_times", v)
 
     def _check_instant(self, name: str, v: float) -> None:
-        """``v`` must be a time the grid visits: a multiple of dt or a breakpoint."""
+        """``v`` must be a time the grid visits: a multiple of dt or a breakpoint (any
+        time of an adaptive grid, which lands on it)."""
         if not 0 <= v <= self.t_end:
             raise ValueError(f"{name} must lie in [0, t_end={self.t_end}], got {name}={v}")
+        if self.dt is None:
+            return
         remodel = PARAMETER_SETS[self.params]["remodel"]
         breaks = {0.0, self.t_load, self.t_end} | (
             {remodel[2], remodel[2] + remodel[3]} if remodel else set())
@@ -224,7 +229,8 @@ def stretcher_scene(p: StretcherParams = StretcherParams(), outputs: Outputs | N
         loads=(NormalTraction(("surface",), cos_power_profile(p.sigma0, p.n),
                               history=step(0.0, p.t_load), label="σ0 cosⁿθ"),),
         constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
-        time=TimeGrid(p.t_end, p.dt),
+        time=TimeGrid.make(p.t_end, p.dt, p.rtol,
+                           stops=(p.map_time, *(outputs.xdmf_times or ()))),
         discretization=Discretization(degree=p.degree, quadrature_degree=p.quadrature_degree,
                                       kinematics=p.kinematics),
         outputs=outputs,
@@ -238,7 +244,7 @@ class StretcherObserver:
     def __init__(self, p: StretcherParams, keep_map: bool = False):
         self.p, self.keep_map = p, keep_map
         self.found: dict[str, Any] = {}
-        self.tol = 1e-9 * p.dt
+        self.tol = 1e-9 * (p.dt if p.dt is not None else p.t_end)
 
     def start(self, sim: Any) -> None:
         self.strains = AxisStrains(sim, self.p.radius)
