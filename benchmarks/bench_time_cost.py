@@ -1,4 +1,5 @@
-"""What accuracy costs in time: Δt and mesh sweeps of the SLS block and sphere.
+"""What accuracy costs in time: Δt and mesh sweeps of the SLS block and sphere, then
+adaptive against uniform and graded time steps (:mod:`bench_adaptive`).
 
 For each run it prints the max relative error against the closed form, the number of
 steps, the wall time, and the time of a regular step (no factorization) as a ratio to
@@ -161,6 +162,9 @@ def main() -> None:
         tmp.write_text(json.dumps(rows, indent=2))
         tmp.replace(out / "bench_time_cost.json")
         _plot(rows, out / "bench_time_cost.png")
+    import bench_adaptive  # this folder is on sys.path when the script runs
+
+    bench_adaptive.main()
 
 
 def _plot(rows: list[dict], path: Path) -> None:
