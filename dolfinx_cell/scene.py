@@ -238,9 +238,11 @@ class TimeGrid:
             return out_f
         n = max(1, int(round(self.t_end / self.dt)))
         tol = 1e-9 * self.dt
-        # the uniform grid, minus points within round-off of a breakpoint (kept exact)
-        uniform = [min(i * self.dt, self.t_end) for i in range(n + 1)] + [self.t_end]
-        times = sorted({t for t in uniform if all(abs(t - b) > tol for b in bps)} | bps)
+        # the uniform grid, minus points within round-off of a breakpoint or of t_end
+        # (those are kept exact: n·dt may miss t_end by an ulp, which is no step)
+        exact = bps | {self.t_end}
+        uniform = [min(i * self.dt, self.t_end) for i in range(n + 1)]
+        times = sorted({t for t in uniform if all(abs(t - b) > tol for b in exact)} | exact)
         out: list[tuple[float, bool]] = []
         for i, t in enumerate(times):
             out.append((t, False))

@@ -115,3 +115,13 @@ def test_block_cli_grade_option():
     graded = run(parse_params("block", argv + ["--grade", "4"]))
     assert graded["params"]["grade"] == 4 and len(graded["t"]) == len(plain["t"]) + 3
     assert graded["max_rel_error"] <= plain["max_rel_error"] / 2
+
+
+@pytest.mark.parametrize("t_end", [1.0, 6.0, 30.0, 60.0])
+def test_uniform_grid_has_no_slivers(t_end):
+    """n·(t_end/n) may miss t_end by an ulp: that is no step (a sliver Δt ~ 1e-15 would
+    make a dashpot's step matrix η/Δt and a contact step ill-posed)."""
+    for n in range(1, 300):
+        ts = [t for t, _ in TimeGrid(t_end, t_end / n).instants([])]
+        assert len(ts) == n + 1 and ts[-1] == t_end
+        assert min(b - a for a, b in zip(ts[:-1], ts[1:])) > 0.5 * t_end / n
