@@ -180,6 +180,9 @@ def _cheapest(rows: list[dict], err: float) -> dict | None:
 
 def study(case: Case, quick: bool) -> dict[str, Any]:
     """The three kinds of grid on one case (see the module docstring)."""
+    for grid in (TimeGrid.make(case.t_end, None, case.rtols[0]),
+                 TimeGrid(case.t_end, case.t_end / 8)):
+        case.run(grid)  # compile the forms of both kinds of grid before any timing
     adaptive = [dict(case.run(TimeGrid.make(case.t_end, None, rt)), rtol=rt)
                 for rt in case.rtols]
     floor = min(r["error"] for r in adaptive)

@@ -218,3 +218,26 @@ if comm.rank == 0:
     save_figure(fig, out / "block.png")
     say(f"wrote {out / 'block.png'} and {out / 'errors.csv'}")
 # -
+
+# ## Ask for an accuracy instead of a step
+#
+# Leave `dt` out and the block steps adaptively at the tolerance `rtol` (default 1e-3):
+# each move t → t + 2h is solved as two steps of h and, from the same state, as one
+# step of 2h; their difference estimates the error of the kept pair, and a PI
+# controller chooses the next h from the ladder dt·2^{k/2} (see
+# `dolfinx_cell/stepping.py`). The steps are short right after each load jump, where
+# the dashpot's retardation is resolved, and long where the response is smooth. The
+# check: the global error against the closed form stays within 3 rtol.
+
+# +
+for rtol in (1e-3, 1e-4) if quick() else (1e-2, 1e-3, 1e-4, 1e-5):
+    for model in MODELS:
+        r = run_block(BlockParams(model=model, rtol=rtol, t_end=t_end, t_off=t_end / 2),
+                      comm=comm)
+        ts = r["time_stepping"]
+        if not r["max_rel_error"] <= 3 * rtol:
+            raise RuntimeError(f"{model}: error {r['max_rel_error']:.2e} above 3 rtol={rtol}")
+        say(f"rtol={rtol:.0e} {model:8s} error {r['max_rel_error']:.2e}  {ts['steps']:4d} "
+            f"steps, Δt in [{ts['dt_smallest']:.2g}, {ts['dt_largest']:.2g}], "
+            f"{r['counters']['factorizations']} factorizations")
+# -

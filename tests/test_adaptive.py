@@ -244,3 +244,21 @@ def test_contact_runs_adaptive(kinematics):
     d0, d1 = loose["displacement_um"], tight["displacement_um"]
     assert abs(d0 - d1) <= GLOBAL_FACTOR * 1e-3 * abs(d1)
     assert tight["time_stepping"]["steps"] > loose["time_stepping"]["steps"]
+
+
+def test_inertia_state_is_restored():
+    """Newmark (an SLS block with density): rejected pairs and companions restore the
+    velocity and acceleration too, so the adaptive run equals its frozen replay."""
+    p = BlockParams(model="sls", t_end=20.0)
+
+    def run(grid):
+        sc = dataclasses.replace(block_scene(p, density=50.0), time=grid)
+        return runner.run(sc, [BlockStrains(p)])
+
+    rec = run(TimeGrid(20.0, 2.0, rtol=1e-4))
+    assert rec.summary["time_stepping"]["rejected"] > 0
+    assert rec.summary["counters"]["mass_assemblies"] == 1
+    replay = run(TimeGrid.frozen(rec.column("t")))
+    scale = np.max(np.abs(rec.column("strain_zz")))
+    np.testing.assert_allclose(rec.column("strain_zz"), replay.column("strain_zz"),
+                               rtol=0, atol=1e-12 * scale)
