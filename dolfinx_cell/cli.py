@@ -43,7 +43,7 @@ from . import PROGRESS_ENV
 from .errors import Interrupted, SolverError, ValidityStop
 from .params import add_params_arguments, params_from_namespace
 
-__all__ = ["SCENES", "UsageError", "main", "parse_params", "run"]
+__all__ = ["SCENES", "UsageError", "main", "parse_params", "run", "run_fit"]
 
 PROG = "dolfinx_cell"
 
@@ -82,6 +82,7 @@ def _say(text: str) -> None:
 
 def _top_parser() -> _Parser:
     epilog = "scenes:\n" + "\n".join(f"  {k:10s} {v[1]}" for k, v in SCENES.items())
+    epilog += f"\n\n'{PROG} fit <scene> --data FILE --free NAME[,...]' fits its parameters."
     p = _Parser(prog=PROG, description="Axisymmetric single-cell mechanics on FEniCSx.",
                 epilog=epilog + f"\n\n'{PROG} <scene> --help' lists a scene's options.",
                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -178,6 +179,107 @@ def _quiet(verbose: bool) -> None:
     warnings.showwarning = one_line
 
 
+FIT_VALUED = ("--data", "--batch", "--free", "--bounds", "--observable")
+#: the scenes with a time series to fit (their modules provide simulate and OBSERVABLES)
+FITTABLE = ("block", "stretcher", "pipette")
+
+
+def _fit_parser(scene: str, mod: Any) -> tuple[_Parser, list[str]]:
+    """A scene's options (the starting point and the fixed parameters), then the fit's."""
+    p, valued = _scene_parser(scene, mod)
+    p.prog = f"{PROG} fit {scene}"
+    p.description = f"fit parameters of: {SCENES[scene][1]}"
+    g = p.add_argument_group("fit")
+    g.add_argument("--data", metavar="FILE", help="CSV with columns t, the observable and "
+                   "optionally sigma (see dolfinx_cell/fitting/data.py)")
+    g.add_argument("--batch", metavar="DIR", help="fit every *.csv in DIR (over the MPI "
+                   "ranks); writes fits.csv and fits.json with --out")
+    g.add_argument("--free", metavar="NAME[,NAME...]", required=True,
+                   help="the parameters to fit (fields of the scene, e.g. E,eta)")
+    g.add_argument("--bounds", metavar="NAME=LO:HI", action="append", default=[],
+                   help="bounds of a free parameter (repeatable; default start*1e±3 for a "
+                        "positive one)")
+    g.add_argument("--observable", metavar="NAME", default=None,
+                   help=f"the data column to fit (one of {', '.join(mod.OBSERVABLES)}; "
+                        "default: the file's one column besides t and sigma)")
+    return p, valued + list(FIT_VALUED)
+
+
+def _bounds(items: Sequence[str]) -> dict[str, tuple[float, float]]:
+    out = {}
+    for item in items:
+        name, _, span = item.partition("=")
+        lo, sep, hi = span.partition(":")
+        try:
+            if not (name.strip() and sep):
+                raise ValueError
+            out[name.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise UsageError(f"--bounds must be NAME=LO:HI, got {item!r}") from None
+    return out
+
+
+def run_fit(argv: Sequence[str]) -> dict:
+    """``fit <scene> [options]``: parse, fit, print and return the result (see README).
+
+    Raises:
+        UsageError, ValueError: bad input (nothing has been solved).
+    """
+    from . import report
+    from .fitting import fit, read_csv
+    from .fitting.batch import fit_batch
+    from .fitting.output import finite, write_batch, write_fit
+    from .io import check_writable
+
+    fittable = FITTABLE
+    if not argv or argv[0] in ("-h", "--help"):
+        if _rank() == 0:
+            print(f"usage: {PROG} fit <scene> --data FILE --free NAME[,NAME...] [options]\n"
+                  f"scenes: {', '.join(fittable)}; '{PROG} fit <scene> --help' lists the "
+                  "options")
+        raise SystemExit(0)
+    scene = argv[0]
+    if scene not in FITTABLE:
+        raise UsageError(f"fit: scene {scene!r} cannot be fitted; one of: {', '.join(fittable)}")
+    mod = _load(scene)
+    if not hasattr(mod, "simulate"):
+        raise UsageError(f"fit: scene {scene!r} has no time series to fit; one of: "
+                         f"{', '.join(fittable)}")
+    parser, valued = _fit_parser(scene, mod)
+    args = parser.parse_args(_join_values(argv[1:], valued))
+    params = params_from_namespace(mod.Params, args)
+    free = [n.strip() for n in args.free.split(",") if n.strip()]
+    bounds = _bounds(args.bounds)
+    if (args.data is None) == (args.batch is None):
+        raise UsageError("fit needs exactly one of --data FILE and --batch DIR")
+    _quiet(args.verbose)
+    folder = check_writable(args.out) if args.out is not None else None
+    if args.batch is not None:
+        rows = fit_batch(mod, params, args.batch, free, bounds, args.observable,
+                         progress=args.progress)
+        if folder is not None:
+            write_batch(folder, rows, free)
+        result: dict = {"scene": scene, "free": free, "fits": rows}
+        if _rank() == 0:
+            ok = sum(r["status"] == "ok" for r in rows)
+            print(report.as_json(finite(result)) if args.json else
+                  f"fit {scene}: {ok} of {len(rows)} files fitted" +
+                  "".join(f"\n  {r['file']}: {r['status']} {r['reason']}".rstrip()
+                          for r in rows), flush=True)
+        return result
+    data = read_csv(args.data, args.observable, tuple(mod.OBSERVABLES))
+    result = fit(mod, params, data, free, bounds, progress=args.progress).as_dict()
+    result["scene"] = scene
+    if folder is not None:
+        write_fit(folder, result)
+    if _rank() == 0:
+        print(report.as_json(finite(result)) if args.json else report.fit_table(result),
+              flush=True)
+    for flag in result["flags"]:
+        _say(f"warning: {flag}")
+    return result
+
+
 def run(argv: Sequence[str]) -> dict:
     """Parse ``argv`` (without the program name), run the scene, print and return its result.
 
@@ -188,6 +290,8 @@ def run(argv: Sequence[str]) -> dict:
 
     if not argv:
         raise UsageError(f"a scene is required; one of: {', '.join(SCENES)} (see --help)")
+    if argv[0] == "fit":
+        return run_fit(argv[1:])
     if argv[0] in ("-h", "--help"):
         if _rank() == 0:
             _top_parser().print_help()

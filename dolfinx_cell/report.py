@@ -11,7 +11,7 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-__all__ = ["as_json", "table", "warnings"]
+__all__ = ["as_json", "fit_table", "table", "warnings"]
 
 #: (result key, label, unit)
 Row = tuple[str, str, str]
@@ -58,6 +58,20 @@ def _steps(ts: Any) -> str:
     if ts["mode"] == "fixed":
         return f"time steps: {ts['steps']} fixed (dt={_fmt(ts['dt'])}), {span}"
     return f"time steps: {ts['steps']} on a frozen grid, {span}"
+
+
+def fit_table(r: dict[str, Any]) -> str:
+    """A fit's estimates with their 95 % intervals, then its cost and work."""
+    lines = [f"fit {r.get('scene', '')} ({r['observable']}, {len(r['t'])} points):"]
+    width = max(len(n) for n in r["free"])
+    for n in r["free"]:
+        lo, hi = r["ci95"][n]
+        lines.append(f"  {n:<{width}}  {_fmt(r['estimates'][n])}   95 % [{_fmt(lo)}, "
+                     f"{_fmt(hi)}]   ({r['sensitivity_method'][n]})")
+    lines.append(f"  cost {_fmt(r['cost'])}, {r['iterations']} iterations, "
+                 f"{r['forward_runs']} forward runs, {r['seconds']:.1f} s"
+                 + ("" if r["success"] else f"; not converged: {r['message']}"))
+    return "\n".join(lines)
 
 
 def as_json(result: dict[str, Any]) -> str:

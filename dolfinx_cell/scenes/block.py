@@ -29,7 +29,7 @@ Table 3.1) gives uniform steps, needed for the load step and for graded steps.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -62,8 +62,21 @@ from ..validation import (
     check_unused,
 )
 
-__all__ = ["BlockParams", "BlockStrains", "MODELS", "Params", "block_material",
-           "block_scene", "exact_strain", "load_history", "run", "run_block", "summarize"]
+__all__ = [
+    "MODELS",
+    "OBSERVABLES",
+    "BlockParams",
+    "BlockStrains",
+    "Params",
+    "block_material",
+    "block_scene",
+    "exact_strain",
+    "load_history",
+    "run",
+    "run_block",
+    "simulate",
+    "summarize",
+]
 
 MODELS = ("sls", "kv", "3pf", "prony", "burgers")
 
@@ -302,6 +315,19 @@ def run(p: BlockParams, out: str | None = None, comm: MPI.Comm = MPI.COMM_WORLD
     res.pop("simulation")
     return res
 
+
+def simulate(p: BlockParams, grid: TimeGrid | None = None,
+             comm: MPI.Comm = MPI.COMM_WORLD) -> Record:
+    """The block's record (its columns are :data:`OBSERVABLES`) on ``grid`` (default: the
+    grid of ``p``); what a fit evaluates."""
+    sc = block_scene(p)
+    if grid is not None:
+        sc = replace(sc, time=grid)
+    return runner.run(sc, [BlockStrains(p)], comm=comm)
+
+
+#: the record's columns a fit can compare with data (the first is the default)
+OBSERVABLES = ("strain_zz", "strain_rr")
 
 #: the key results the CLI prints, and the time series (printed by --json only with --series)
 REPORT = (("max_rel_error", "max |ε_h − ε| / max |ε| (closed form)", ""),

@@ -27,7 +27,7 @@ time); the files written so far stay readable. Files and figure: :mod:`.pipette_
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -56,9 +56,22 @@ from ..scene import (
 from ..validation import RTOL_DEFAULT, check_magnitudes, check_nu, check_steps, check_unused
 from .pipette_output import ShapeAlbum, deformed_triangles
 
-__all__ = ["DYN_PER_CM2", "FLAGS", "Params", "PipetteObserver", "PipetteParams",
-           "contact_settings", "deformed_triangles", "observe", "pipette_scene", "run",
-           "run_pipette", "summarize"]
+__all__ = [
+    "DYN_PER_CM2",
+    "FLAGS",
+    "OBSERVABLES",
+    "Params",
+    "PipetteObserver",
+    "PipetteParams",
+    "contact_settings",
+    "deformed_triangles",
+    "observe",
+    "pipette_scene",
+    "run",
+    "run_pipette",
+    "simulate",
+    "summarize",
+]
 
 DYN_PER_CM2 = 0.1  # Pa
 
@@ -332,6 +345,23 @@ def run_pipette(p: PipetteParams, out: str | None = None,
         raise ValidityStop(rec.stopped, rec.summary)
     return rec.summary
 
+
+def simulate(p: PipetteParams, grid: TimeGrid | None = None,
+             comm: MPI.Comm = MPI.COMM_WORLD) -> Record:
+    """The pipette's record (its columns include :data:`OBSERVABLES`) on ``grid``
+    (default: the grid of ``p``); what a fit evaluates. A run that leaves the model's
+    range raises :class:`ValidityStop`."""
+    sc = pipette_scene(p, outputs=Outputs(xdmf=False))
+    if grid is not None:
+        sc = replace(sc, time=grid)
+    rec = runner.run(sc, [PipetteObserver(p)], comm=comm)
+    if rec.stopped is not None:
+        raise ValidityStop(rec.stopped, rec.summary)
+    return rec
+
+
+#: the record's columns a fit can compare with data (the first is the default)
+OBSERVABLES = ("displacement_um", "deformed_length_um", "leading_edge_z_um")
 
 #: the key results the CLI prints, and the time series (printed by --json only with --series)
 REPORT = (("displacement_um", "displacement of the trailing edge", "µm"),

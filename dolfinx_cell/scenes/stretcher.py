@@ -25,7 +25,7 @@ inside the "< 6 % up to 2.5 s" the thesis states; strains are linear in σ0.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,7 @@ from ..validation import (
 )
 
 __all__ = [
+    "OBSERVABLES",
     "PARAMETER_SETS",
     "Params",
     "StretcherObserver",
@@ -61,9 +62,10 @@ __all__ = [
     "plot_strains",
     "run",
     "run_stretcher",
-    "summarize",
+    "simulate",
     "stretcher_material",
     "stretcher_scene",
+    "summarize",
 ]
 
 #: name -> {"cortex": (k, η1, η2), "cyto": (k, η1, η2), "remodel": None | (η1 cortex final,
@@ -349,6 +351,19 @@ def plot_strains(folder: Path, result: dict[str, Any], stem: str = "stretcher") 
         io.save_figure(fig, folder / f"{stem}.png")
     comm.barrier()
 
+
+def simulate(p: StretcherParams, grid: TimeGrid | None = None,
+             comm: MPI.Comm = MPI.COMM_WORLD) -> Record:
+    """The stretcher's record (its columns include :data:`OBSERVABLES`) on ``grid``
+    (default: the grid of ``p``); what a fit evaluates."""
+    sc = stretcher_scene(p, outputs=Outputs(xdmf=False))
+    if grid is not None:
+        sc = replace(sc, time=grid)
+    return runner.run(sc, [StretcherObserver(p)], comm=comm)
+
+
+#: the record's columns a fit can compare with data (the first is the default)
+OBSERVABLES = ("strain_axis", "strain_perp")
 
 #: the key results the CLI prints, and the time series (printed by --json only with --series)
 REPORT = (("peak_strain_axis", "peak strain along the laser axis", ""),

@@ -1,0 +1,203 @@
+"""Least-squares fits of a scene's parameters to one curve, with their uncertainty.
+
+The residual is r_i = (y(t_i; p) − y_i) / σ_i (σ_i = 1 without a ``sigma`` column), the
+cost ½‖r‖², minimized by ``scipy.optimize.least_squares`` (trust-region reflective, with
+the bounds) over x = ln p for positive parameters (see :mod:`.model`).
+
+**Sensitivities.** ∂r/∂x by central differences with the step h = 1e-4 in x (a relative
+change of 1e-4 for a log parameter): two forward runs per free parameter and Jacobian,
+on the frozen grid, where the objective is smooth. The truncation error is O(h²)
+relative, far below the noise of any measured curve; the Taylor test of the tests checks
+it. Every parameter is differentiated this way today (``sensitivity_method`` = "fd"):
+tangent-linear sensitivities through the time loop are not implemented yet.
+
+**Uncertainty** at the optimum: the covariance C = s² (JᵀJ)⁻¹ in x, with
+s² = Σr²/(m − n) from the residual (m points, n parameters), 95 % intervals
+x ± t₀.₉₇₅,ₘ₋ₙ √C_ii mapped back to p (asymmetric for a log parameter), the correlation
+matrix and the condition number of JᵀJ. A pair correlated beyond 0.99, or an interval
+spanning more than a decade, is flagged as not identifiable from the data.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from .data import Data
+from .model import ForwardModel, free_parameters
+
+__all__ = ["FD_STEP", "FitResult", "fd_jacobian", "fit", "uncertainty"]
+
+FD_STEP = 1e-4  # central-difference step in x
+CORRELATION_LIMIT = 0.99  # |ρ| beyond this: the pair is not separately identifiable
+DECADE = 10.0  # an interval wider than this ratio: the parameter is not identifiable
+
+
+@dataclass
+class FitResult:
+    """What a fit found (identical on every rank of its communicator)."""
+
+    free: list[str]  # the fitted parameters, in order
+    estimates: dict[str, float]  # the optimum
+    ci95: dict[str, list[float]]  # 95 % confidence intervals
+    correlation: list[list[float]]  # correlation matrix (order of ``free``)
+    covariance_x: list[list[float]]  # covariance of x (ln p for log parameters)
+    condition_number: float  # of JᵀJ at the optimum
+    cost: float  # ½ Σ r² at the optimum
+    s2: float  # residual variance Σ r² / (m − n)
+    iterations: int  # Jacobian evaluations of the optimizer
+    forward_runs: int  # simulations run (the starting grid's included)
+    sensitivity_method: dict[str, str]  # name -> "fd" (or "tangent")
+    seconds: float  # wall time of the fit
+    flags: list[str]  # one line per identifiability problem
+    success: bool  # the optimizer's convergence test passed
+    message: str  # the optimizer's message
+    observable: str  # the fitted column
+    t: list[float] = field(default_factory=list)  # data times
+    data: list[float] = field(default_factory=list)  # data values
+    sigma: list[float] | None = None  # data standard deviations
+    fitted: list[float] = field(default_factory=list)  # the model at the optimum
+    residuals: list[float] = field(default_factory=list)  # weighted residuals r_i
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
+        return dict(self.__dict__)
+
+
+def fd_jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    cols = []
+    for i in range(len(x)):
+        xp, xm = x.copy(), x.copy()
+        xp[i] += FD_STEP
+        xm[i] -= FD_STEP
+        cols.append((model(xp) - model(xm)) / (2 * FD_STEP) * w)
+    return np.column_stack(cols)
+
+
+def uncertainty(model: ForwardModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
+                ) -> dict[str, Any]:
+    """Covariance, intervals, correlation, condition number and flags at ``x``."""
+    from scipy.stats import t as student
+
+    m, n = J.shape
+    dof = m - n
+    s2 = float(r @ r / dof) if dof > 0 else math.nan
+    JtJ = J.T @ J
+    sv = np.linalg.svd(JtJ, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    inv = np.linalg.pinv(JtJ)
+    C = inv * s2
+    sd = np.sqrt(np.maximum(np.diag(C), 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):  # independent of s² (> 0 or not)
+        d = np.sqrt(np.maximum(np.diag(inv), 0.0))
+        corr = inv / np.outer(d, d)
+    corr[~np.isfinite(corr)] = math.nan
+    q = float(student.ppf(0.975, dof)) if dof > 0 else math.nan
+    ci, flags = {}, []
+    for i, f in enumerate(model.free):
+        lo, hi = f.from_x(x[i] - q * sd[i]), f.from_x(x[i] + q * sd[i])
+        if not f.log:
+            lo, hi = min(lo, hi), max(lo, hi)
+        ci[f.name] = [lo, hi]
+        wide = (f.log and hi / lo > DECADE) or (not f.log and lo <= 0 <= hi and lo != hi)
+        if wide or not math.isfinite(sd[i]):
+            flags.append(f"{f.name}: its 95 % interval [{lo:.4g}, {hi:.4g}] spans more than "
+                         "a decade: not identifiable from this data")
+    for i in range(n):
+        for j in range(i + 1, n):
+            if abs(corr[i, j]) > CORRELATION_LIMIT:
+                flags.append(f"{model.free[i].name} and {model.free[j].name} are correlated "
+                             f"(ρ = {corr[i, j]:.4f}): not separately identifiable from "
+                             "this data")
+    return {"covariance_x": C.tolist(), "ci95": ci, "correlation": corr.tolist(),
+            "condition_number": cond, "s2": s2, "flags": flags}
+
+
+def fit(module: Any, params: Any, data: Data, free: Sequence[str],
+        bounds: Mapping[str, tuple[float, float]] | None = None, *, grid: Any = None,
+        comm: MPI.Comm = MPI.COMM_SELF, progress: bool = False,
+        max_iterations: int = 50) -> FitResult:
+    """Fit the ``free`` fields of ``params`` (the start) to ``data``.
+
+    Args:
+        module: the scene module (``simulate``, ``OBSERVABLES``), e.g.
+            ``dolfinx_cell.scenes.block``.
+        params: the scene's parameters; the fixed ones keep their values.
+        data: the curve (``data.observable`` names the compared column).
+        free: names of the fitted fields.
+        bounds: name -> (lower, upper) in natural units (default: start·10^{±3} for a
+            positive parameter, none otherwise).
+        grid: the time grid to freeze (default: the scene's own at the start, plus the
+            data's times).
+        comm: communicator of each forward run.
+        progress: iteration, cost and step on stderr (rank 0).
+        max_iterations: the most Jacobian evaluations.
+
+    Raises:
+        ValueError: bad free names, bounds, or data the scene cannot fit (before any solve).
+    """
+    from scipy.optimize import least_squares
+
+    t0 = time.perf_counter()
+    choices = tuple(getattr(module, "OBSERVABLES", ()))
+    if choices and data.observable not in choices:
+        raise ValueError(f"observable {data.observable!r} is not one of the scene's "
+                         f"{choices}")
+    fp = free_parameters(params, free, bounds)
+    data.check(float(params.t_end), len(fp))
+    model = ForwardModel(module, params, data, fp, grid, comm)
+    w = 1.0 / data.sigma if data.sigma is not None else np.ones(len(data))
+    cache: dict[bytes, np.ndarray] = {}
+
+    def values(x: np.ndarray) -> np.ndarray:
+        key = np.asarray(x, dtype=float).tobytes()
+        if key not in cache:
+            cache.clear()  # keep the last point only (the Jacobian is evaluated there)
+            cache[key] = model(x)
+        return cache[key]
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return (values(x) - data.y) * w
+
+    iteration = [0]
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        iteration[0] += 1
+        J = fd_jacobian(model, x, w)
+        if progress and comm.rank == 0:
+            r = residual(x)
+            print(f"[fit] iteration {iteration[0]} cost {0.5 * float(r @ r):.6g} "
+                  f"at {_show(model, x)}", file=sys.stderr, flush=True)
+        return J
+
+    lo, hi = model.bounds()
+    res = least_squares(residual, model.start(), jac=jac, bounds=(lo, hi), method="trf",
+                        x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
+                        max_nfev=max_iterations * 4)
+    x = res.x
+    r = residual(x)
+    J = fd_jacobian(model, x, w)
+    unc = uncertainty(model, x, J, r)
+    seconds = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+    return FitResult(
+        free=[f.name for f in fp],
+        estimates={f.name: f.from_x(v) for f, v in zip(fp, x)},
+        ci95=unc["ci95"], correlation=unc["correlation"], covariance_x=unc["covariance_x"],
+        condition_number=unc["condition_number"], cost=0.5 * float(r @ r), s2=unc["s2"],
+        iterations=int(res.njev or iteration[0]), forward_runs=model.runs,
+        sensitivity_method={f.name: "fd" for f in fp}, seconds=seconds, flags=unc["flags"],
+        success=bool(res.success), message=str(res.message), observable=data.observable,
+        t=data.t.tolist(), data=data.y.tolist(),
+        sigma=None if data.sigma is None else data.sigma.tolist(),
+        fitted=values(x).tolist(), residuals=r.tolist())
+
+
+def _show(model: ForwardModel, x: np.ndarray) -> str:
+    return ", ".join(f"{f.name}={f.from_x(v):.6g}" for f, v in zip(model.free, x))

@@ -1,0 +1,155 @@
+"""The forward model of a fit: free parameters in, the scene's observable at the data's
+times out, on one frozen time grid.
+
+A scene module that can be fitted provides ``simulate(params, grid, comm) -> Record`` and
+``OBSERVABLES`` (the record's columns that data may hold). The grid is chosen once, at
+the starting point (the scene's own grid, adaptive by default, with the data's times
+added as instants) and frozen (:meth:`~dolfinx_cell.scene.TimeGrid.frozen`): every trial
+parameter set is evaluated on the same instants, so the objective is a smooth function
+of the parameters, and the observable is computed exactly at the data's times (no
+interpolation).
+
+A positive parameter is fitted in log space, x = ln p (its bounds then default to
+p₀·10^{±3}); any other is fitted as it is (unbounded unless given).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from mpi4py import MPI
+
+from ..scene import TimeGrid
+from .data import Data
+
+__all__ = ["ForwardModel", "FreeParameter"]
+
+#: default bounds of a log-space parameter: start / SPAN … start · SPAN
+SPAN = 1e3
+
+
+@dataclass(frozen=True)
+class FreeParameter:
+    """One fitted field of a scene's ``Params``."""
+
+    name: str  # the Params field
+    start: float  # its starting value
+    log: bool  # fitted as x = ln p (a positive parameter)
+    lower: float  # lower bound (natural units; -inf: none)
+    upper: float  # upper bound (natural units; inf: none)
+
+    def to_x(self, v: float) -> float:
+        return math.log(v) if self.log else float(v)
+
+    def from_x(self, x: float) -> float:
+        return math.exp(x) if self.log else float(x)
+
+    @property
+    def x_bounds(self) -> tuple[float, float]:
+        """The bounds in x (a log parameter's lower bound is > 0)."""
+        if self.log:
+            return math.log(self.lower), math.log(self.upper)
+        return self.lower, self.upper
+
+
+def free_parameters(params: Any, free: Sequence[str],
+                    bounds: Mapping[str, tuple[float, float]] | None = None
+                    ) -> list[FreeParameter]:
+    """The free parameters, checked against the fields of ``params``.
+
+    Raises:
+        ValueError: an unknown, repeated or non-real field, or bounds that exclude the
+            start or do not belong to a free parameter.
+    """
+    names = {f.name for f in dataclasses.fields(params)}
+    bounds = dict(bounds or {})
+    if not free:
+        raise ValueError("free must name at least one parameter")
+    if len(set(free)) != len(free):
+        raise ValueError(f"free names a parameter twice: {list(free)}")
+    out = []
+    for name in free:
+        if name not in names:
+            raise ValueError(f"free parameter {name!r} is not a parameter of the scene; it "
+                             f"has {sorted(names)}")
+        v = getattr(params, name)
+        if isinstance(v, (bool, numbers.Integral)) or not isinstance(v, numbers.Real):
+            raise ValueError(f"free parameter {name}={v!r} is not a real number (only "
+                             "real-valued fields can be fitted)")
+        v = float(v)
+        lo, hi = bounds.pop(name, (None, None))
+        log = v > 0 and (lo is None or lo > 0)
+        lo = (v / SPAN if log else -math.inf) if lo is None else float(lo)
+        hi = (v * SPAN if log else math.inf) if hi is None else float(hi)
+        if not lo < hi:
+            raise ValueError(f"bounds of {name} must have lower < upper, got {lo:g}:{hi:g}")
+        if not lo <= v <= hi:
+            raise ValueError(f"the start {name}={v:g} lies outside its bounds {lo:g}:{hi:g}")
+        out.append(FreeParameter(name, v, log, lo, hi))
+    if bounds:
+        raise ValueError(f"bounds given for {sorted(bounds)}, which are not free")
+    return out
+
+
+class ForwardModel:
+    """x (the transformed free parameters) → the observable at the data's times.
+
+    Args:
+        module: the scene module (``simulate``, ``OBSERVABLES``).
+        params: the scene's parameters at the starting point (the fixed ones stay).
+        data: the curve (its ``observable`` is a column of the scene's record).
+        free: the fitted parameters.
+        grid: the time grid to freeze (None: the scene's own at the start, plus the data's
+            times).
+        comm: the communicator of each forward run.
+    """
+
+    def __init__(self, module: Any, params: Any, data: Data, free: list[FreeParameter],
+                 grid: TimeGrid | None = None, comm: MPI.Comm = MPI.COMM_SELF):
+        self.module, self.params, self.data, self.free = module, params, data, free
+        self.comm = comm
+        self.runs = 0  # forward runs so far
+        t_end = float(params.t_end)
+        data.check(t_end, len(free))
+        if grid is None:
+            rec = module.simulate(params, None, comm)
+            self.runs += 1
+            grid = TimeGrid.frozen(np.concatenate([rec.column("t"), data.t]), t_end)
+        elif grid.times is not None:
+            grid = TimeGrid.frozen(np.concatenate([np.asarray(grid.times), data.t]), t_end)
+        self.grid = grid
+
+    def start(self) -> np.ndarray:
+        return np.array([f.to_x(f.start) for f in self.free])
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        b = [f.x_bounds for f in self.free]
+        return np.array([lo for lo, _ in b]), np.array([hi for _, hi in b])
+
+    def params_at(self, x: np.ndarray) -> Any:
+        """The scene's parameters with the free ones at ``x`` (validated)."""
+        values = {f.name: f.from_x(float(v)) for f, v in zip(self.free, x)}
+        return dataclasses.replace(self.params, **values)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """The observable at the data's times for parameters ``x`` (one forward run)."""
+        rec = self.module.simulate(self.params_at(x), self.grid, self.comm)
+        self.runs += 1
+        return sample(rec, self.data.observable, self.data.t)
+
+
+def sample(rec: Any, column: str, times: np.ndarray) -> np.ndarray:
+    """``column`` of a record at ``times`` (the state after any jump there)."""
+    at = {}
+    for row in rec.rows:
+        at[float(row["t"])] = float(row[column])  # a later row (after a jump) wins
+    missing = [t for t in times if float(t) not in at]
+    if missing:
+        raise ValueError(f"the time grid did not visit the data time t={missing[0]:g}")
+    return np.array([at[float(t)] for t in times])

@@ -1,0 +1,68 @@
+"""What a fit writes: ``fit.json``, ``fit.csv`` (data, fit, residual) and ``fit.png``
+(the data with error bars and the fitted curve, the residuals beneath), each atomically;
+for a batch ``fits.json`` and ``fits.csv`` (one row per file)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from mpi4py import MPI
+
+from ..io import save_figure, write_csv, write_json
+from .batch import batch_header, batch_row
+
+__all__ = ["finite", "write_batch", "write_fit"]
+
+
+def finite(obj: Any) -> Any:
+    """``obj`` with every NaN or infinity replaced by None (for standard JSON)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    return obj
+
+
+def write_fit(folder: Path, result: dict[str, Any], comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+    """``fit.json``, ``fit.csv`` and ``fit.png`` of one fit in ``folder``."""
+    write_json(folder / "fit.json", finite(result), comm)
+    sig = result["sigma"] or [""] * len(result["t"])
+    rows = zip(result["t"], result["data"], sig, result["fitted"], result["residuals"])
+    write_csv(folder / "fit.csv", ["t", result["observable"], "sigma", "fit",
+                                   "weighted_residual"], rows, comm)
+    if comm.rank == 0:
+        _plot(folder / "fit.png", result)
+    comm.barrier()
+
+
+def write_batch(folder: Path, rows: list[dict[str, Any]], free: Sequence[str],
+                comm: MPI.Comm = MPI.COMM_WORLD) -> None:
+    """``fits.json`` and ``fits.csv`` of a batch in ``folder``."""
+    write_json(folder / "fits.json", finite(rows), comm)
+    write_csv(folder / "fits.csv", batch_header(free), [batch_row(r, free) for r in rows],
+              comm)
+
+
+def _plot(path: Path, r: dict[str, Any]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 1]})
+    top.errorbar(r["t"], r["data"], yerr=r["sigma"], fmt="o", ms=3, label="data")
+    top.plot(r["t"], r["fitted"], "-", label="fit")
+    top.set_ylabel(r["observable"])
+    top.set_title(", ".join(f"{k} = {v:.4g}" for k, v in r["estimates"].items()), fontsize=9)
+    top.legend()
+    bottom.plot(r["t"], r["residuals"], "o", ms=3)
+    bottom.axhline(0.0, color="k", lw=0.6)
+    bottom.set_xlabel("t")
+    bottom.set_ylabel("residual / σ" if r["sigma"] else "residual")
+    save_figure(fig, path)

@@ -1,0 +1,237 @@
+"""Parameter fits (dolfinx_cell.fitting): data checks, recovery, coverage, identifiability,
+the Taylor test of the sensitivities, the command line and batches."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from dolfinx_cell.cli import main
+from dolfinx_cell.fitting import Data, DataError, fit, read_csv
+from dolfinx_cell.fitting.batch import fit_batch
+from dolfinx_cell.fitting.model import ForwardModel, free_parameters
+from dolfinx_cell.scene import TimeGrid
+from dolfinx_cell.scenes import block
+
+ROOT = Path(__file__).resolve().parents[1]
+COMM = MPI.COMM_WORLD
+
+
+def synthetic(p: block.BlockParams, dt: float = 1.0, every: int = 1) -> tuple[Data, TimeGrid]:
+    """The block's axial strain at the distinct instants t > 0 of a uniform grid, and that
+    grid frozen (so that the fit's discrete model is the one that made the data)."""
+    grid = TimeGrid(p.t_end, dt)
+    rec = block.simulate(p, grid)
+    last = {float(r["t"]): float(r["strain_zz"]) for r in rec.rows}
+    t = np.array(sorted(last))[1::every]
+    return (Data(t, np.array([last[x] for x in t]), None, "strain_zz"),
+            TimeGrid.frozen(np.r_[0.0, t], p.t_end))
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+# ---------------------------------------------------------------- data in
+BAD = [
+    ("strain_zz\n1\n", "no column 't'"),
+    ("t,sigma\n1,0.1\n", "one observable column"),
+    ("t,strain_zz\n1,0.1\n1,0.2\n", "line 3, column 't'"),
+    ("t,strain_zz\n1,0.1\n2,nan\n", "line 3, column 'strain_zz'"),
+    ("t,strain_zz\n1,0.1\n2,abc\n", "not a number"),
+    ("t,strain_zz,sigma\n1,0.1,0\n", "column 'sigma'"),
+    ("# only a comment\n", "no header"),
+    ("t,strain_zz\n", "no data rows"),
+    ("t,force\n1,2\n", "not an observable"),
+]
+
+
+@pytest.mark.parametrize("text,needle", BAD, ids=[b for _, b in BAD])
+def test_bad_files_are_refused_in_one_line(tmp_path, text, needle):
+    with pytest.raises(DataError, match=needle) as err:
+        read_csv(write(tmp_path / "d.csv", text), None, block.OBSERVABLES)
+    assert "\n" not in str(err.value) and "d.csv" in str(err.value)
+
+
+def test_units_and_checks_against_the_scene(tmp_path):
+    d = read_csv(write(tmp_path / "d.csv", "# units: t=s, strain_zz=1\nt,strain_zz\n"
+                                            "1,0.1\n70,0.2\n"), None, block.OBSERVABLES)
+    assert d.units == {"t": "s", "strain_zz": "1"} and d.sigma is None
+    with pytest.raises(DataError, match="beyond the scene's end"):
+        d.check(60.0, 1)
+    with pytest.raises(DataError, match="cannot determine 2"):
+        d.check(100.0, 2)
+
+
+@pytest.mark.parametrize("free,bounds,needle", [
+    (["nope"], None, "not a parameter"), (["degree"], None, "not a real number"),
+    (["E", "E"], None, "twice"), (["E"], {"eta": (1.0, 2.0)}, "not free"),
+    (["E"], {"E": (1.0, 2.0)}, "outside its bounds"), (["E"], {"E": (2.0, 1.0)}, "lower"),
+])
+def test_bad_free_parameters(free, bounds, needle):
+    with pytest.raises(ValueError, match=needle):
+        free_parameters(block.BlockParams(model="kv"), free, bounds)
+
+
+# ---------------------------------------------------------------- recovery
+CASES = {
+    "sls": (dict(E0=0.1, E1=0.2, eta1=2.0), ("E0", "E1", "eta1")),
+    "kv": (dict(E=0.1, eta=2.0), ("E", "eta")),
+    "3pf": (dict(k=0.1, eta1=2.0, eta2=2.0), ("k", "eta1", "eta2")),
+}
+
+
+@pytest.mark.parametrize("model", list(CASES))
+def test_recovery_without_noise(model):
+    """Data from known parameters; started a factor 3 away (up and down in turn), the fit
+    recovers them to 1e-6 relative."""
+    values, free = CASES[model]
+    true = block.BlockParams(model=model, t_off=30.0, **values)
+    data, grid = synthetic(true)
+    start = dataclasses.replace(true, **{n: getattr(true, n) * (3.0 if i % 2 == 0 else 1 / 3)
+                                         for i, n in enumerate(free)})
+    r = fit(block, start, data, free, grid=grid)
+    assert r.success
+    for n in free:
+        assert abs(r.estimates[n] / getattr(true, n) - 1) < 1e-6, (n, r.estimates)
+    assert r.sensitivity_method == {n: "fd" for n in free}
+
+
+def test_coverage_with_noise():
+    """1 % Gaussian noise, 20 seeds: the true value lies inside the 95 % interval in at
+    least 15 of 20 fits for each parameter. For a true 95 % coverage the count is
+    Binomial(20, 0.95); P(count ≤ 14) = 0.0026, so the test fails by chance only that
+    rarely."""
+    from scipy.stats import binom
+
+    assert binom.cdf(14, 20, 0.95) < 0.003
+    true = block.BlockParams(model="kv", t_off=30.0)
+    clean, grid = synthetic(true, dt=2.0)
+    inside = {"E": 0, "eta": 0}
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        sigma = 0.01 * np.abs(clean.y)
+        noisy = dataclasses.replace(clean, y=clean.y + sigma * rng.standard_normal(len(clean)),
+                                    sigma=sigma)
+        r = fit(block, true, noisy, ["E", "eta"], grid=grid)
+        for n in inside:
+            lo, hi = r.ci95[n]
+            inside[n] += lo <= getattr(true, n) <= hi
+    assert all(v >= 15 for v in inside.values()), inside
+
+
+def test_unidentifiable_pair_is_flagged():
+    """E0 (µ∞) and E1 (µ1) of an SLS from a creep curve that ends at 1/60 of its creep
+    time: only E0 + E1 is seen, and the correlation flag fires."""
+    true = block.BlockParams(model="sls", t_end=0.5)
+    data, grid = synthetic(true, dt=0.05)
+    rng = np.random.default_rng(0)
+    sigma = 0.01 * np.abs(data.y)
+    noisy = dataclasses.replace(data, y=data.y + sigma * rng.standard_normal(len(data)),
+                                sigma=sigma)
+    r = fit(block, true, noisy, ["E0", "E1"], grid=grid)
+    assert any("E0 and E1 are correlated" in f for f in r.flags), r.flags
+    assert abs(r.correlation[0][1]) > 0.99
+
+
+# ---------------------------------------------------------------- sensitivities
+def taylor_remainders(comm: MPI.Comm) -> list[float]:
+    """|Φ(x + h d) − Φ(x) − h ∇Φ·d| for h = 0.04 / 2^k, Φ = ½‖r‖² of a KV fit."""
+    from dolfinx_cell.fitting.estimate import fd_jacobian
+
+    true = block.BlockParams(model="kv", t_off=30.0, t_end=60.0)
+    data, grid = synthetic(true, dt=2.0)
+    free = free_parameters(true, ["E", "eta"])
+    model = ForwardModel(block, true, data, free, grid, comm)
+    x = model.start() + np.array([0.3, -0.2])  # away from the optimum
+    d = np.array([1.0, 0.7])
+
+    def phi(z):
+        r = model(z) - data.y
+        return 0.5 * float(r @ r)
+
+    r0 = model(x) - data.y
+    grad = fd_jacobian(model, x, np.ones(len(data))).T @ r0
+    return [abs(phi(x + h * d) - phi(x) - h * grad @ d) for h in 0.04 / 2.0 ** np.arange(4)]
+
+
+def test_taylor_remainder_falls_as_h_squared():
+    rem = taylor_remainders(COMM)
+    slopes = np.log2(np.array(rem[:-1]) / np.array(rem[1:]))
+    assert np.all(slopes > 1.8) and np.all(slopes < 2.2), slopes
+
+
+def test_taylor_under_two_ranks():
+    code = ("import json; from mpi4py import MPI; from tests.test_fit import taylor_remainders;"
+            "r = taylor_remainders(MPI.COMM_WORLD);"
+            "MPI.COMM_WORLD.rank == 0 and print(json.dumps(r))")
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    out = subprocess.run(["mpiexec", "-n", "2", sys.executable, "-c", code], cwd=ROOT,
+                         env=env, capture_output=True, text=True, timeout=600, check=True)
+    rem2 = json.loads(out.stdout.strip().splitlines()[-1])
+    slopes = np.log2(np.array(rem2[:-1]) / np.array(rem2[1:]))
+    assert np.all(slopes > 1.8) and np.all(slopes < 2.2), slopes
+    np.testing.assert_allclose(rem2, taylor_remainders(COMM), rtol=1e-6)
+
+
+# ---------------------------------------------------------------- command line, batches
+def _csv(path: Path, data: Data, noise: float = 0.0, seed: int = 0) -> Path:
+    rng = np.random.default_rng(seed)
+    y = data.y * (1 + noise * rng.standard_normal(len(data)))
+    lines = ["# synthetic", "t,strain_zz"] + [f"{a!r},{b!r}" for a, b in zip(data.t, y)]
+    return write(path, "\n".join(lines) + "\n")
+
+
+def test_cli_fit_json_and_files(tmp_path, capsys):
+    true = block.BlockParams(model="kv", t_off=30.0, dt=2.0)
+    data, _ = synthetic(true, dt=2.0)
+    f = _csv(tmp_path / "cell.csv", data, noise=0.01)
+    out = tmp_path / "out"
+    status = main(["fit", "block", "--model", "kv", "--t-off", "30", "--dt", "2", "--E", "0.3",
+                   "--data", str(f), "--free", "E,eta", "--bounds", "E=0.001:10", "--json",
+                   "--out", str(out)])
+    assert status == 0
+    res = json.loads(capsys.readouterr().out)
+    for key in ("estimates", "ci95", "correlation", "free", "cost", "iterations",
+                "forward_runs", "sensitivity_method", "seconds"):
+        assert key in res
+    assert res["free"] == ["E", "eta"] and abs(res["estimates"]["E"] / 0.1 - 1) < 0.05
+    assert {p.name for p in out.iterdir()} == {"fit.json", "fit.csv", "fit.png"}
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["fit", "sphere", "--free", "G", "--data", "x.csv"], "cannot be fitted"),
+    (["fit", "block", "--free", "nope", "--data", "DATA"], "not a parameter"),
+    (["fit", "block", "--free", "E0", "--bounds", "E0=1", "--data", "DATA"], "NAME=LO:HI"),
+    (["fit", "block", "--free", "E0"], "exactly one of --data"),
+    (["fit", "block", "--data", "DATA"], "--free"),
+    (["fit", "block", "--free", "E0", "--data", "missing.csv"], "cannot read"),
+])
+def test_cli_fit_refusals_are_one_line(tmp_path, capsys, argv, needle):
+    f = write(tmp_path / "d.csv", "t,strain_zz\n1,0.1\n2,0.2\n3,0.25\n4,0.3\n")
+    argv = [str(f) if a == "DATA" else str(tmp_path / a) if a == "missing.csv" else a
+            for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+
+
+def test_batch_records_failures_and_goes_on(tmp_path):
+    true = block.BlockParams(model="kv", t_off=30.0, dt=2.0)
+    data, _ = synthetic(true, dt=2.0)
+    for i in range(2):
+        _csv(tmp_path / f"cell{i}.csv", data, noise=0.01, seed=i)
+    write(tmp_path / "broken.csv", "t,strain_zz\n1,0.1\n0.5,0.2\n")
+    rows = fit_batch(block, true, tmp_path, ["E", "eta"], comm=COMM)
+    assert [r["file"] for r in rows] == ["broken.csv", "cell0.csv", "cell1.csv"]
+    assert rows[0]["status"] == "failed" and "does not increase" in rows[0]["reason"]
+    assert all(r["status"] == "ok" and r["result"]["success"] for r in rows[1:])
