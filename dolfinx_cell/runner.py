@@ -45,7 +45,7 @@ from . import PROGRESS_ENV
 from .errors import Interrupted, SolverError, ValidityStop
 from .interrupts import DeferredSignals
 
-__all__ = ["Observer", "Record", "run"]
+__all__ = ["Observer", "Record", "reusable_body", "run"]
 
 #: observer(sim) -> row of scalars (optional methods ``start(sim)`` and ``stop(row)``)
 Observer = Callable[[Any], Mapping[str, Any]]
@@ -230,6 +230,14 @@ def run(
         raise
     write(complete=True)
     return rec
+
+
+def reusable_body(scene: Any, previous: Any) -> Any:
+    """The mesh of an earlier simulation ``previous`` if ``scene`` has the same geometry
+    (a fit's trial parameters that change only the material), else None (build it)."""
+    if previous is None or previous.scene.geometry != scene.geometry:
+        return None
+    return previous.body
 
 
 def _check_finite(row: dict[str, Any]) -> None:

@@ -187,7 +187,8 @@ def test_taylor_under_two_ranks():
 def _csv(path: Path, data: Data, noise: float = 0.0, seed: int = 0) -> Path:
     rng = np.random.default_rng(seed)
     y = data.y * (1 + noise * rng.standard_normal(len(data)))
-    lines = ["# synthetic", "t,strain_zz"] + [f"{a!r},{b!r}" for a, b in zip(data.t, y)]
+    lines = ["# synthetic", "t,strain_zz"] + [f"{float(a)!r},{float(b)!r}"
+                                              for a, b in zip(data.t, y)]
     return write(path, "\n".join(lines) + "\n")
 
 
@@ -235,3 +236,24 @@ def test_batch_records_failures_and_goes_on(tmp_path):
     assert [r["file"] for r in rows] == ["broken.csv", "cell0.csv", "cell1.csv"]
     assert rows[0]["status"] == "failed" and "does not increase" in rows[0]["reason"]
     assert all(r["status"] == "ok" and r["result"]["success"] for r in rows[1:])
+
+
+def test_stretcher_recovery_without_noise():
+    """The stretcher's 3pF with the exponential profile (0.2 s set): the cortex's k, η1, η2
+    recovered to 1e-6 from a factor 3 away (a coarse P1 mesh: the fit, not the mesh, is
+    under test; the mesh is built once, as only the material changes)."""
+    from dolfinx_cell.scenes import stretcher
+
+    true = stretcher.StretcherParams(params="table42-0.2s", h=0.5, degree=1, t_load=1.5,
+                                     t_end=3.0, dt=0.1, k_cortex=135.0, eta1_cortex=60.0,
+                                     eta2_cortex=8.0)
+    rec = stretcher.simulate(true, TimeGrid(true.t_end, true.dt))
+    last = {float(r["t"]): float(r["strain_axis"]) for r in rec.rows}
+    t = np.array(sorted(last))[1:]
+    data = Data(t, np.array([last[x] for x in t]), None, "strain_axis")
+    free = ["k_cortex", "eta1_cortex", "eta2_cortex"]
+    start = dataclasses.replace(true, k_cortex=3 * 135.0, eta1_cortex=60.0 / 3,
+                                eta2_cortex=3 * 8.0)
+    r = fit(stretcher, start, data, free, grid=TimeGrid.frozen(np.r_[0.0, t], true.t_end))
+    for n in free:
+        assert abs(r.estimates[n] / getattr(true, n) - 1) < 1e-6, r.estimates

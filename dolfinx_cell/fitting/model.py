@@ -67,7 +67,8 @@ def free_parameters(params: Any, free: Sequence[str],
         ValueError: an unknown, repeated or non-real field, or bounds that exclude the
             start or do not belong to a free parameter.
     """
-    names = {f.name for f in dataclasses.fields(params)}
+    types = {f.name: str(f.type) for f in dataclasses.fields(params)}
+    names = set(types)
     bounds = dict(bounds or {})
     if not free:
         raise ValueError("free must name at least one parameter")
@@ -79,9 +80,11 @@ def free_parameters(params: Any, free: Sequence[str],
             raise ValueError(f"free parameter {name!r} is not a parameter of the scene; it "
                              f"has {sorted(names)}")
         v = getattr(params, name)
-        if isinstance(v, (bool, numbers.Integral)) or not isinstance(v, numbers.Real):
+        integral = isinstance(v, numbers.Integral) and "float" not in types[name]
+        if isinstance(v, bool) or integral or not isinstance(v, numbers.Real):
             raise ValueError(f"free parameter {name}={v!r} is not a real number (only "
-                             "real-valued fields can be fitted)")
+                             "real-valued fields can be fitted; give a None field its "
+                             "starting value)")
         v = float(v)
         lo, hi = bounds.pop(name, (None, None))
         log = v > 0 and (lo is None or lo > 0)
@@ -117,8 +120,10 @@ class ForwardModel:
         self.runs = 0  # forward runs so far
         t_end = float(params.t_end)
         data.check(t_end, len(free))
+        self._previous: Any = None  # the last simulation (its mesh is reused if it fits)
         if grid is None:
             rec = module.simulate(params, None, comm)
+            self._previous = rec.simulation
             self.runs += 1
             grid = TimeGrid.frozen(np.concatenate([rec.column("t"), data.t]), t_end)
         elif grid.times is not None:
@@ -139,7 +144,8 @@ class ForwardModel:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """The observable at the data's times for parameters ``x`` (one forward run)."""
-        rec = self.module.simulate(self.params_at(x), self.grid, self.comm)
+        rec = self.module.simulate(self.params_at(x), self.grid, self.comm, self._previous)
+        self._previous = rec.simulation
         self.runs += 1
         return sample(rec, self.data.observable, self.data.t)
 

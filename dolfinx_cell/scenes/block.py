@@ -317,13 +317,15 @@ def run(p: BlockParams, out: str | None = None, comm: MPI.Comm = MPI.COMM_WORLD
 
 
 def simulate(p: BlockParams, grid: TimeGrid | None = None,
-             comm: MPI.Comm = MPI.COMM_WORLD) -> Record:
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
     """The block's record (its columns are :data:`OBSERVABLES`) on ``grid`` (default: the
-    grid of ``p``); what a fit evaluates."""
+    grid of ``p``); what a fit evaluates. The mesh of a ``previous`` simulation is reused
+    when the geometry is the same."""
     sc = block_scene(p)
     if grid is not None:
         sc = replace(sc, time=grid)
-    return runner.run(sc, [BlockStrains(p)], comm=comm)
+    return runner.run(sc, [BlockStrains(p)], comm=comm,
+                      body=runner.reusable_body(sc, previous))
 
 
 #: the record's columns a fit can compare with data (the first is the default)

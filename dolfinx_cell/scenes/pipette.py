@@ -347,14 +347,16 @@ def run_pipette(p: PipetteParams, out: str | None = None,
 
 
 def simulate(p: PipetteParams, grid: TimeGrid | None = None,
-             comm: MPI.Comm = MPI.COMM_WORLD) -> Record:
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
     """The pipette's record (its columns include :data:`OBSERVABLES`) on ``grid``
-    (default: the grid of ``p``); what a fit evaluates. A run that leaves the model's
+    (default: the grid of ``p``); what a fit evaluates. The mesh of a ``previous``
+    simulation is reused when the geometry is the same. A run that leaves the model's
     range raises :class:`ValidityStop`."""
     sc = pipette_scene(p, outputs=Outputs(xdmf=False))
     if grid is not None:
         sc = replace(sc, time=grid)
-    rec = runner.run(sc, [PipetteObserver(p)], comm=comm)
+    rec = runner.run(sc, [PipetteObserver(p)], comm=comm,
+                      body=runner.reusable_body(sc, previous))
     if rec.stopped is not None:
         raise ValidityStop(rec.stopped, rec.summary)
     return rec

@@ -91,6 +91,12 @@ class StretcherParams:
     alpha: float = 2.5  # steepness α of the profile (eq. 80-83), >= 0
     profile: str = choice("exp", FORMS)  # profile form: exp | linear | log
     params: str = choice("table43", tuple(PARAMETER_SETS))  # parameter set (Tables 4.2, 4.3)
+    k_cortex: float | None = None  # cortex 3pF k (Pa) in place of the set's (None: the set's)
+    eta1_cortex: float | None = None  # cortex η1 (Pa·s; its start when remodeled)
+    eta2_cortex: float | None = None  # cortex η2 (Pa·s)
+    k_cyto: float | None = None  # cytoplasm k (Pa) in place of the set's
+    eta1_cyto: float | None = None  # cytoplasm η1 (Pa·s; its start when remodeled)
+    eta2_cyto: float | None = None  # cytoplasm η2 (Pa·s)
     sigma0: float = 7.5  # peak normal stress on the laser axis (Pa), > 0
     radius: float = 13.75  # cell radius (µm)
     nucleus: float | None = None  # nucleus radius as a fraction of R (None: no nucleus)
@@ -124,6 +130,11 @@ class StretcherParams:
         if not (math.isfinite(self.t_end) and self.t_end > self.t_load):
             raise ValueError(f"t_end must be > t_load={self.t_load}, got t_end={self.t_end}")
         check_steps(self.dt, self.rtol, self.t_load, " (t_load)")
+        for region in ("cortex", "cyto"):
+            for name in ("k", "eta1", "eta2"):
+                v = getattr(self, f"{name}_{region}")
+                if v is not None and not (math.isfinite(v) and v > 0):
+                    raise ValueError(f"{name}_{region} must be > 0, got {name}_{region}={v}")
         if not (math.isfinite(self.alpha) and self.alpha >= 0):
             raise ValueError(f"alpha must be >= 0, got alpha={self.alpha}")
         if self.profile not in FORMS:
@@ -181,6 +192,12 @@ class StretcherParams:
         """Inner radius of the cortex over R."""
         return 1.0 - self.cortex
 
+    def region_material(self, region: str) -> tuple[float, float, float]:
+        """(k, η1, η2) of ``region`` ("cortex" or "cyto"): the set's, with the overrides."""
+        base = PARAMETER_SETS[self.params][region]
+        over = (getattr(self, f"{n}_{region}") for n in ("k", "eta1", "eta2"))
+        return tuple(float(b if o is None else o) for b, o in zip(base, over))  # type: ignore
+
     @property
     def map_time(self) -> float:
         """Time of the von Mises maximum (the load's last instant by default)."""
@@ -194,7 +211,8 @@ def _profile(p: StretcherParams, cortex: float, cyto: float) -> RadialProfile:
 def stretcher_material(p: StretcherParams) -> GeneralizedMaxwell:
     """The 3pF with profiled parameters (and a nucleus region if asked for)."""
     ps = PARAMETER_SETS[p.params]
-    (k_co, e1_co, e2_co), (k_cy, e1_cy, e2_cy) = ps["cortex"], ps["cyto"]
+    (k_co, e1_co, e2_co), (k_cy, e1_cy, e2_cy) = p.region_material("cortex"), \
+        p.region_material("cyto")
     k: Field = _profile(p, k_co, k_cy)
     eta2: Field = _profile(p, e2_co, e2_cy)
     if ps["remodel"] is None:
@@ -353,13 +371,15 @@ def plot_strains(folder: Path, result: dict[str, Any], stem: str = "stretcher") 
 
 
 def simulate(p: StretcherParams, grid: TimeGrid | None = None,
-             comm: MPI.Comm = MPI.COMM_WORLD) -> Record:
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
     """The stretcher's record (its columns include :data:`OBSERVABLES`) on ``grid``
-    (default: the grid of ``p``); what a fit evaluates."""
+    (default: the grid of ``p``); what a fit evaluates. The mesh of a ``previous``
+    simulation is reused when the geometry is the same."""
     sc = stretcher_scene(p, outputs=Outputs(xdmf=False))
     if grid is not None:
         sc = replace(sc, time=grid)
-    return runner.run(sc, [StretcherObserver(p)], comm=comm)
+    return runner.run(sc, [StretcherObserver(p)], comm=comm,
+                      body=runner.reusable_body(sc, previous))
 
 
 #: the record's columns a fit can compare with data (the first is the default)
