@@ -2,10 +2,9 @@
 
 1. The stretcher's creep curve (3pF, exponential profile, the 0.2 s set of Table 4.2,
    default mesh; quick: h = 0.4), made by the model at known cortex k, η1, η2 and fitted
-   from a factor 3 away: wall time, forward runs, iterations, the recovery error and the
-   time of one forward run. Sensitivities are central differences (two forward runs per
-   parameter and iteration); tangent-linear sensitivities are not implemented, so the
-   comparison of the two asked for by the fitting issue is not available yet.
+   from a factor 3 away, with tangent-linear sensitivities and again with central
+   differences: wall time, forward runs, tangent solves, iterations, final cost and the
+   recovery error of each, and the ratio of their times.
 2. A batch of 8 synthetic KV block curves (1 % noise) fitted on 1 rank and on 2 ranks
    (``mpiexec -n 2``, the communicator split per fit): the speedup.
 
@@ -46,11 +45,15 @@ def stretcher_fit(quick: bool) -> dict:
     data = Data(t, np.array([last[x] for x in t]), None, "strain_axis")
     free = ["k_cortex", "eta1_cortex", "eta2_cortex"]
     start = dataclasses.replace(true, k_cortex=3 * 135.0, eta1_cortex=20.0, eta2_cortex=24.0)
-    r = fit(stretcher, start, data, free, comm=COMM)
-    err = max(abs(r.estimates[n] / getattr(true, n) - 1) for n in free)
-    return {"dofs": rec.simulation.num_dofs(), "points": len(data), "one_run_s": one_run,
-            "fit_s": r.seconds, "forward_runs": r.forward_runs, "iterations": r.iterations,
-            "max_rel_error": err, "cost": r.cost}
+    out = {"dofs": rec.simulation.num_dofs(), "points": len(data), "one_run_s": one_run}
+    for method in ("auto", "fd"):
+        r = fit(stretcher, start, data, free, comm=COMM, sensitivities=method)
+        err = max(abs(r.estimates[n] / getattr(true, n) - 1) for n in free)
+        out[method] = {"fit_s": r.seconds, "forward_runs": r.forward_runs,
+                       "tangent_solves": r.tangent_solves, "iterations": r.iterations,
+                       "max_rel_error": err, "cost": r.cost,
+                       "methods": sorted(set(r.sensitivity_method.values()))}
+    return out
 
 
 def _curves(folder: Path, n: int) -> None:
@@ -84,10 +87,16 @@ def main() -> None:
     quick = demo_support.quick()
     sf = stretcher_fit(quick)
     if COMM.rank == 0:
-        print(f"stretcher 3-parameter fit ({sf['dofs']} dofs, {sf['points']} points): "
-              f"{sf['fit_s']:.1f} s, {sf['forward_runs']} forward runs "
-              f"({sf['one_run_s']:.2f} s for the first, with its mesh), {sf['iterations']} "
-              f"iterations, largest relative error {sf['max_rel_error']:.1e}", flush=True)
+        print(f"stretcher 3-parameter fit ({sf['dofs']} dofs, {sf['points']} points; the "
+              f"first run, with its mesh, {sf['one_run_s']:.2f} s):")
+        for method in ("auto", "fd"):
+            r = sf[method]
+            print(f"  {'/'.join(r['methods']):8s} {r['fit_s']:6.1f} s, {r['forward_runs']} "
+                  f"forward runs, {r['tangent_solves']} tangent solves, {r['iterations']} "
+                  f"iterations, cost {r['cost']:.2e}, largest relative error "
+                  f"{r['max_rel_error']:.1e}")
+        print(f"  time of differences / tangent: {sf['fd']['fit_s'] / sf['auto']['fit_s']:.2f}",
+              flush=True)
     if COMM.size > 1:
         return
     with tempfile.TemporaryDirectory() as tmp:

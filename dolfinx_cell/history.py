@@ -369,6 +369,32 @@ class MaxwellHistory:
         if not self._time_dependent:
             self._predict()
 
+    def coefficients(self) -> dict[str, Any]:
+        """The current step's coefficients as arrays (one value if uniform): ``E_eff``,
+        ``E_rate``, ``E_older``, ``E_oldest`` (those the law has) and the branch factors
+        ``decay`` = [e^{−x_j}] and ``gmu`` = [g_j E_j], shaped to broadcast over (points, 4)."""
+        out: dict[str, Any] = {"E_eff": self.E_eff_coef.current}
+        for name in ("E_rate", "E_older", "E_oldest"):
+            coef = getattr(self, f"{name}_coef", None)
+            if coef is not None:
+                out[name] = coef.current
+        out["decay"], out["gmu"] = list(self._decay), list(self._gmu)
+        return out
+
+    def scalar_coefficients(self) -> dict[str, Any]:
+        """The UFL coefficients (a Constant, or a quadrature Function) of
+        :meth:`coefficients`' scalars, by name."""
+        out = {"E_eff": self.E_eff_coef.coef}
+        for name in ("E_rate", "E_older", "E_oldest"):
+            coef = getattr(self, f"{name}_coef", None)
+            if coef is not None:
+                out[name] = coef.coef
+        return out
+
+    def internal_arrays(self) -> list[np.ndarray]:
+        """The internal variables h_j as (points, 4) arrays (live; do not write)."""
+        return self._h_vals
+
     def state(self) -> list[np.ndarray]:
         """Copies of the internal variables (restored by :meth:`restore`)."""
         return [v.copy() for v in self._h_vals]

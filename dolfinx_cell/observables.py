@@ -76,9 +76,10 @@ class AxisStrains:
         if not np.all(found == 1):
             raise ValueError(f"the pole and equator points must be mesh nodes, found {found}")
 
-    def __call__(self) -> tuple[float, float]:
-        """(strain along the axis, strain perpendicular), identical on every rank."""
-        arr = self.sim.u.x.array
+    def __call__(self, u: Any = None) -> tuple[float, float]:
+        """(strain along the axis, strain perpendicular), identical on every rank, of the
+        displacement (or of the Function ``u`` of the same space)."""
+        arr = (self.sim.u if u is None else u).x.array
         local = np.array([sum(arr[d] for d in dofs) if dofs else 0.0 for dofs in self._dofs])
         total = self.sim.comm.allreduce(local, op=MPI.SUM)
         return float(total[0] / self.radius), float(total[1] / self.radius)

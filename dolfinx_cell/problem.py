@@ -108,6 +108,11 @@ class Simulation:
         self.ctx = FieldContext(msh, self.body.cell_tags, self.body.regions)
         self.t = 0.0
         self.visited: list[float] = []  # the times run() visited so far
+        #: callables hook(sim) run after each step's solve, before the history update (the
+        #: state is then u^{n+1} with u^n, u^{n−1}, h^n and the step's coefficients)
+        self.solve_hooks: list[Callable[[Any], None]] = []
+        #: the arguments of the last step's history.prepare (t_old, t_new, dt, restart, …)
+        self.step_arguments: dict[str, Any] = {}
         self._after_jump = False
         grid = sc.time
         self.history = MaxwellHistory(sc.material, self.rule, self.ctx, self.kin,
@@ -154,6 +159,8 @@ class Simulation:
             L = L - ufl.inner(known, eps_v) * w * self.dx
         if isinstance(L, int) or L.empty():  # no load (or loads that vanish identically)
             L = ufl.inner(fem.Constant(self.mesh, PETSc.ScalarType((0.0, 0.0))), v) * w * self.dx
+        #: the step's bilinear and linear forms (UFL): a(u^{n+1}, v) = L(v)
+        self.step_forms = (a, L)
         self.solver = LinearSolver(a, L, self.bcs, self.u, self.counters, prefix=f"{sc.name}_")
         self._cache_factorizations()
 
@@ -224,10 +231,13 @@ class Simulation:
             if dt_prev is None and not self._after_jump and self._starts_at_rest():
                 dt_prev = dt_prev2 = dt
             restart = dt_prev is None or self._after_jump or dt == 0.0
-            self.history.prepare(self.t, t_new, dt, restart=restart, dt_prev=dt_prev,
-                                 dt_prev2=dt_prev2)
+            self.step_arguments = dict(t_old=self.t, t_new=t_new, dt=dt, restart=restart,
+                                       dt_prev=dt_prev, dt_prev2=dt_prev2)
+            self.history.prepare(**self.step_arguments)
             self._select_matrix()
             self._solve_step(t_new, dt)
+            for hook in self.solve_hooks:
+                hook(self)
             self.history.update(self.u, self.u_old)
             self.counters.history_updates += self._has_history
             for dst, src in self._shifts:  # u^{n−2} ← u^{n−1} ← u^n ← u^{n+1}
@@ -377,11 +387,13 @@ class Simulation:
         im = self.V.dofmap.index_map
         return int(im.size_global * self.V.dofmap.index_map_bs)
 
-    def point_values(self, points: np.ndarray) -> np.ndarray:
-        """Displacement at physical (r, z) points, identical on every rank."""
+    def point_values(self, points: np.ndarray, u: Any = None) -> np.ndarray:
+        """Displacement (or the vector Function ``u`` of the same space) at physical (r, z)
+        points, identical on every rank."""
         if self._tree is None:  # the mesh does not move: one tree serves every call
             self._tree = compat.bb_tree(self.mesh)
-        return compat.eval_points(self.u, np.asarray(points, dtype=float), self._tree)
+        f = self.u if u is None else u
+        return compat.eval_points(f, np.asarray(points, dtype=float), self._tree)
 
     def stress(self) -> Any:
         """UFL expression of the total Cauchy stress tensor at the current state (elastic

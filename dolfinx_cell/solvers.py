@@ -203,6 +203,16 @@ class LinearSolver:
         self.u.x.scatter_forward()
         self.counters.solves += 1
 
+    def solve_rhs(self, b: Any, x: Any) -> None:
+        """Solve A x = b with the current factorization into the Function ``x`` (b as
+        given: boundary rows set by the caller), e.g. a tangent-linear step."""
+        self.ksp.solve(b, compat.petsc_vec(x))
+        reason = self.ksp.getConvergedReason()
+        if reason <= 0:
+            raise SolverError(f"linear solve failed: KSP converged reason {reason}")
+        x.x.scatter_forward()
+        self.counters.solves += 1
+
     def solve(self) -> None:
         """Assemble what is stale, then solve ``a(u, v) = L(v)`` into ``u``."""
         if not self._matrix_current:

@@ -90,7 +90,7 @@ class UpdatedMeshSimulation(Simulation):
         self.t = t_new
         self._after_jump = after_jump
 
-    def point_values(self, points: np.ndarray) -> np.ndarray:
+    def point_values(self, points: np.ndarray, u: Any = None) -> np.ndarray:
         """Total displacement at material points given by their reference (r, z)."""
         x = self.mesh.geometry.x
         current = x.copy()
@@ -98,6 +98,7 @@ class UpdatedMeshSimulation(Simulation):
         try:
             if self._tree_ref is None:
                 self._tree_ref = compat.bb_tree(self.mesh)
-            return compat.eval_points(self.u, np.asarray(points, dtype=float), self._tree_ref)
+            f = self.u if u is None else u
+            return compat.eval_points(f, np.asarray(points, dtype=float), self._tree_ref)
         finally:
             x[:] = current

@@ -68,8 +68,9 @@ def test_units_and_checks_against_the_scene(tmp_path):
     assert d.units == {"t": "s", "strain_zz": "1"} and d.sigma is None
     with pytest.raises(DataError, match="beyond the scene's end"):
         d.check(60.0, 1)
-    with pytest.raises(DataError, match="cannot determine 2"):
-        d.check(100.0, 2)
+    d.check(100.0, 2)  # as many points as parameters: a calibration, no uncertainty
+    with pytest.raises(DataError, match="cannot determine 3"):
+        d.check(100.0, 3)
 
 
 @pytest.mark.parametrize("free,bounds,needle", [
@@ -103,7 +104,8 @@ def test_recovery_without_noise(model):
     assert r.success
     for n in free:
         assert abs(r.estimates[n] / getattr(true, n) - 1) < 1e-6, (n, r.estimates)
-    assert r.sensitivity_method == {n: "fd" for n in free}
+    assert r.sensitivity_method == {n: "tangent" for n in free}
+    assert r.tangent_solves > 0
 
 
 def test_coverage_with_noise():
@@ -144,24 +146,82 @@ def test_unidentifiable_pair_is_flagged():
 
 
 # ---------------------------------------------------------------- sensitivities
-def taylor_remainders(comm: MPI.Comm) -> list[float]:
-    """|Φ(x + h d) − Φ(x) − h ∇Φ·d| for h = 0.04 / 2^k, Φ = ½‖r‖² of a KV fit."""
-    from dolfinx_cell.fitting.estimate import fd_jacobian
+def taylor_remainders(comm: MPI.Comm, model_name: str = "3pf") -> list[float]:
+    """|Φ(x + h d) − Φ(x) − h ∇Φ·d| for h = 0.04 / 2^k, Φ = ½‖r‖² of a block fit, with
+    the tangent-linear gradient ∇Φ = Jᵀr."""
+    from dolfinx_cell.fitting.estimate import jacobian
 
-    true = block.BlockParams(model="kv", t_off=30.0, t_end=60.0)
+    values, names = CASES[model_name]
+    true = block.BlockParams(model=model_name, t_off=30.0, t_end=60.0, **values)
     data, grid = synthetic(true, dt=2.0)
-    free = free_parameters(true, ["E", "eta"])
+    free = free_parameters(true, list(names))
     model = ForwardModel(block, true, data, free, grid, comm)
-    x = model.start() + np.array([0.3, -0.2])  # away from the optimum
-    d = np.array([1.0, 0.7])
+    x = model.start() + 0.3 * np.cos(np.arange(len(free)))  # away from the optimum
+    d = np.linspace(1.0, 0.4, len(free))
 
     def phi(z):
         r = model(z) - data.y
         return 0.5 * float(r @ r)
 
-    r0 = model(x) - data.y
-    grad = fd_jacobian(model, x, np.ones(len(data))).T @ r0
+    tangent = list(range(len(free)))
+    J, y = jacobian(model, x, np.ones(len(data)), tangent)
+    assert tangent == list(range(len(free))) and y is not None  # the tangent was used
+    grad = J.T @ (y - data.y)
     return [abs(phi(x + h * d) - phi(x) - h * grad @ d) for h in 0.04 / 2.0 ** np.arange(4)]
+
+
+@pytest.mark.parametrize("model_name", list(CASES))
+def test_tangent_matches_central_differences(model_name):
+    """Tangent-linear columns against central differences (step 1e-4 in ln p, truncation
+    O(1e-8) relative): agreement to 1e-6 (measured 1e-9), and one tangent solve per
+    parameter and step."""
+    from dolfinx_cell.fitting.estimate import fd_jacobian
+
+    values, names = CASES[model_name]
+    true = block.BlockParams(model=model_name, t_off=30.0, **values)
+    data, grid = synthetic(true, dt=2.0)
+    free = free_parameters(true, list(names))
+    model = ForwardModel(block, true, data, free, grid)
+    x = model.start() + 0.1
+    y, dY = model.with_tangent(x, list(range(len(free))))
+    np.testing.assert_array_equal(y, model(x))
+    fd = fd_jacobian(model, x, np.ones(len(data)))
+    np.testing.assert_allclose(dY, fd, rtol=0, atol=1e-6 * np.max(np.abs(fd)))
+    # one back-substitution per parameter and solved step: the 30 steps, and the two
+    # zero-length jump steps of the SLS (a law with a dashpot skips them: it is rigid)
+    solved = len(grid.times) - 1 + (2 if model_name == "sls" else 0)
+    assert model.tangent_solves == len(free) * solved
+
+
+def test_tangent_of_profiles_and_remodeling():
+    """The stretcher's profiled 3pF (cortex k, η1, η2 and the profile's steepness α), with
+    the remodeling of Table 4.3 (η1 ramps in time): tangent against central differences."""
+    from dolfinx_cell.fitting.estimate import fd_jacobian
+    from dolfinx_cell.scenes import stretcher
+
+    p = stretcher.StretcherParams(h=0.5, degree=1, t_load=1.5, t_end=3.0, dt=0.1,
+                                  k_cortex=150.0, eta1_cortex=150.0, eta2_cortex=7.5)
+    rec = stretcher.simulate(p, TimeGrid(p.t_end, p.dt))
+    last = {float(r["t"]): float(r["strain_axis"]) for r in rec.rows}
+    t = np.array(sorted(last))[1:]
+    data = Data(t, np.array([last[x] for x in t]), None, "strain_axis")
+    free = free_parameters(p, ["k_cortex", "eta1_cortex", "eta2_cortex", "alpha"])
+    model = ForwardModel(stretcher, p, data, free, TimeGrid.frozen(np.r_[0.0, t], p.t_end))
+    x = model.start() + 0.1
+    _, dY = model.with_tangent(x, list(range(len(free))))
+    fd = fd_jacobian(model, x, np.ones(len(data)))
+    for j in range(len(free)):  # each column to 1e-6 of its size (measured 1e-10 … 4e-9)
+        np.testing.assert_allclose(dY[:, j], fd[:, j], rtol=0,
+                                   atol=1e-6 * np.max(np.abs(fd[:, j])))
+
+
+def test_geometry_and_load_parameters_use_differences():
+    true = block.BlockParams(model="kv", t_off=30.0)
+    data, grid = synthetic(true, dt=2.0)
+    r = fit(block, dataclasses.replace(true, eta=3.0, sigma0=0.012), data,
+            ["eta", "sigma0"], grid=grid)
+    assert r.sensitivity_method == {"eta": "tangent", "sigma0": "fd"}
+    assert abs(r.estimates["sigma0"] / true.sigma0 - 1) < 1e-6
 
 
 def test_taylor_remainder_falls_as_h_squared():

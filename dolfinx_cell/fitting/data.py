@@ -55,9 +55,9 @@ class Data:
             i = int(np.argmax(self.t > t_end * (1 + 1e-12)))
             raise DataError(f"{where}: t={self.t[i]:g} (point {i + 1}) is beyond the scene's "
                             f"end t_end={t_end:g}")
-        if len(self) <= n_free:
+        if len(self) < n_free:
             raise DataError(f"{where}: {len(self)} points cannot determine {n_free} free "
-                            f"parameters and their uncertainty (need more than {n_free})")
+                            f"parameters (need at least {n_free}; more for an uncertainty)")
 
 
 def _units(comment: str) -> dict[str, str]:

@@ -4,12 +4,16 @@ The residual is r_i = (y(t_i; p) − y_i) / σ_i (σ_i = 1 without a ``sigma`` c
 cost ½‖r‖², minimized by ``scipy.optimize.least_squares`` (trust-region reflective, with
 the bounds) over x = ln p for positive parameters (see :mod:`.model`).
 
-**Sensitivities.** ∂r/∂x by central differences with the step h = 1e-4 in x (a relative
-change of 1e-4 for a log parameter): two forward runs per free parameter and Jacobian,
-on the frozen grid, where the objective is smooth. The truncation error is O(h²)
-relative, far below the noise of any measured curve; the Taylor test of the tests checks
-it. Every parameter is differentiated this way today (``sensitivity_method`` = "fd"):
-tangent-linear sensitivities through the time loop are not implemented yet.
+**Sensitivities.** Parameters that change only the material (a scene's
+``TANGENT_FIELDS``: moduli, viscosities, profile amplitudes and steepness) of a
+small-strain quasistatic scene without contact, with an observable linear in the
+displacement, get tangent-linear sensitivities through the time loop
+(:mod:`.tangent`): all of them from one forward run, each costing one back-substitution
+per step on the step's factorization. The others (geometry: radius, cortex thickness,
+taper angle; loads; ν; any parameter of a contact or finite-strain scene) get central
+differences with the step h = 1e-4 in x (two forward runs per parameter and Jacobian, on
+the frozen grid, where the objective is smooth; truncation O(h²) relative).
+``sensitivity_method`` says which for each parameter.
 
 **Uncertainty** at the optimum: the covariance C = s² (JᵀJ)⁻¹ in x, with
 s² = Σr²/(m − n) from the residual (m points, n parameters), 95 % intervals
@@ -33,7 +37,7 @@ from mpi4py import MPI
 from .data import Data
 from .model import ForwardModel, free_parameters
 
-__all__ = ["FD_STEP", "FitResult", "fd_jacobian", "fit", "uncertainty"]
+__all__ = ["FD_STEP", "FitResult", "fd_jacobian", "fit", "jacobian", "uncertainty"]
 
 FD_STEP = 1e-4  # central-difference step in x
 CORRELATION_LIMIT = 0.99  # |ρ| beyond this: the pair is not separately identifiable
@@ -54,7 +58,8 @@ class FitResult:
     s2: float  # residual variance Σ r² / (m − n)
     iterations: int  # Jacobian evaluations of the optimizer
     forward_runs: int  # simulations run (the starting grid's included)
-    sensitivity_method: dict[str, str]  # name -> "fd" (or "tangent")
+    sensitivity_method: dict[str, str]  # name -> "tangent" or "fd"
+    tangent_solves: int  # tangent-linear back-substitutions (one per parameter and step)
     seconds: float  # wall time of the fit
     flags: list[str]  # one line per identifiability problem
     success: bool  # the optimizer's convergence test passed
@@ -71,14 +76,35 @@ class FitResult:
         return dict(self.__dict__)
 
 
-def fd_jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+def fd_jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray,
+                idx: Sequence[int] | None = None) -> np.ndarray:
+    """Central-difference columns ∂r/∂x_i for ``idx`` (default: all)."""
     cols = []
-    for i in range(len(x)):
+    for i in range(len(x)) if idx is None else idx:
         xp, xm = x.copy(), x.copy()
         xp[i] += FD_STEP
         xm[i] -= FD_STEP
         cols.append((model(xp) - model(xm)) / (2 * FD_STEP) * w)
-    return np.column_stack(cols)
+    return np.column_stack(cols) if cols else np.zeros((len(w), 0))
+
+
+def jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray, tangent: list[int]
+             ) -> tuple[np.ndarray, np.ndarray | None]:
+    """∂r/∂x: tangent-linear columns for ``tangent`` (one forward run for all of them;
+    emptied if the scene's simulation does not support it), central differences for the
+    others. Also returns the observable at x when the tangent run computed it."""
+    J = np.empty((len(w), len(x)))
+    y = None
+    if tangent:
+        try:
+            y, dY = model.with_tangent(x, tangent)
+            J[:, tangent] = dY * w[:, None]
+        except ValueError:
+            tangent.clear()  # not a simulation the tangent applies to: differences
+    rest = [i for i in range(len(x)) if i not in tangent]
+    if rest:
+        J[:, rest] = fd_jacobian(model, x, w, rest)
+    return J, y
 
 
 def uncertainty(model: ForwardModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
@@ -107,9 +133,12 @@ def uncertainty(model: ForwardModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
             lo, hi = min(lo, hi), max(lo, hi)
         ci[f.name] = [lo, hi]
         wide = (f.log and hi / lo > DECADE) or (not f.log and lo <= 0 <= hi and lo != hi)
-        if wide or not math.isfinite(sd[i]):
+        if dof > 0 and (wide or not math.isfinite(sd[i])):
             flags.append(f"{f.name}: its 95 % interval [{lo:.4g}, {hi:.4g}] spans more than "
                          "a decade: not identifiable from this data")
+    if dof <= 0:
+        flags.append(f"{m} points for {n} parameters leave no residual to estimate the "
+                     "noise: the intervals are not defined")
     for i in range(n):
         for j in range(i + 1, n):
             if abs(corr[i, j]) > CORRELATION_LIMIT:
@@ -123,7 +152,7 @@ def uncertainty(model: ForwardModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
 def fit(module: Any, params: Any, data: Data, free: Sequence[str],
         bounds: Mapping[str, tuple[float, float]] | None = None, *, grid: Any = None,
         comm: MPI.Comm = MPI.COMM_SELF, progress: bool = False,
-        max_iterations: int = 50) -> FitResult:
+        max_iterations: int = 50, sensitivities: str = "auto") -> FitResult:
     """Fit the ``free`` fields of ``params`` (the start) to ``data``.
 
     Args:
@@ -139,6 +168,8 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
         comm: communicator of each forward run.
         progress: iteration, cost and step on stderr (rank 0).
         max_iterations: the most Jacobian evaluations.
+        sensitivities: "auto" (tangent-linear where it applies, see :mod:`.tangent`;
+            central differences elsewhere) or "fd" (central differences for all).
 
     Raises:
         ValueError: bad free names, bounds, or data the scene cannot fit (before any solve).
@@ -167,10 +198,16 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
         return (values(x) - data.y) * w
 
     iteration = [0]
+    if sensitivities not in ("auto", "fd"):
+        raise ValueError(f"sensitivities must be 'auto' or 'fd', got {sensitivities!r}")
+    tangent = model.tangent_candidates() if sensitivities == "auto" else []
 
     def jac(x: np.ndarray) -> np.ndarray:
         iteration[0] += 1
-        J = fd_jacobian(model, x, w)
+        J, y = jacobian(model, x, w, tangent)
+        if y is not None:
+            cache.clear()
+            cache[np.asarray(x, dtype=float).tobytes()] = y
         if progress and comm.rank == 0:
             r = residual(x)
             print(f"[fit] iteration {iteration[0]} cost {0.5 * float(r @ r):.6g} "
@@ -182,8 +219,8 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
                         x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
                         max_nfev=max_iterations * 4)
     x = res.x
+    J, _ = jacobian(model, x, w, tangent)
     r = residual(x)
-    J = fd_jacobian(model, x, w)
     unc = uncertainty(model, x, J, r)
     seconds = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     return FitResult(
@@ -192,7 +229,9 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
         ci95=unc["ci95"], correlation=unc["correlation"], covariance_x=unc["covariance_x"],
         condition_number=unc["condition_number"], cost=0.5 * float(r @ r), s2=unc["s2"],
         iterations=int(res.njev or iteration[0]), forward_runs=model.runs,
-        sensitivity_method={f.name: "fd" for f in fp}, seconds=seconds, flags=unc["flags"],
+        sensitivity_method={f.name: "tangent" if i in tangent else "fd"
+                            for i, f in enumerate(fp)},
+        tangent_solves=model.tangent_solves, seconds=seconds, flags=unc["flags"],
         success=bool(res.success), message=str(res.message), observable=data.observable,
         t=data.t.tolist(), data=data.y.tolist(),
         sigma=None if data.sigma is None else data.sigma.tolist(),

@@ -118,6 +118,7 @@ class ForwardModel:
         self.module, self.params, self.data, self.free = module, params, data, free
         self.comm = comm
         self.runs = 0  # forward runs so far
+        self.tangent_solves = 0  # tangent back-substitutions so far
         t_end = float(params.t_end)
         data.check(t_end, len(free))
         self._previous: Any = None  # the last simulation (its mesh is reused if it fits)
@@ -148,6 +149,46 @@ class ForwardModel:
         self._previous = rec.simulation
         self.runs += 1
         return sample(rec, self.data.observable, self.data.t)
+
+    def tangent_candidates(self) -> list[int]:
+        """Indices of the free parameters whose sensitivities can be tangent-linear: they
+        change only the material and the observable is linear in the displacement."""
+        mod = self.module
+        if not hasattr(mod, "linear_observable") or \
+                getattr(self.params, "kinematics", "small-strain") != "small-strain":
+            return []
+        fields = getattr(mod, "TANGENT_FIELDS", ())
+        return [i for i, f in enumerate(self.free) if f.name in fields]
+
+    def with_tangent(self, x: np.ndarray, idx: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        """One forward run with the tangent-linear sensitivities of the parameters ``idx``:
+        (the observable at the data's times, its derivatives in x, one column each).
+
+        Raises:
+            ValueError: the scene's simulation is not one the tangent applies to.
+        """
+        from .tangent import TangentObserver
+
+        p = self.params_at(x)
+        mod, free = self.module, [self.free[i] for i in idx]
+        obs = TangentObserver([f.name for f in free], p, mod.material_of,
+                              mod.linear_observable(p, self.data.observable),
+                              [f.log for f in free])
+        rec = mod.simulate(p, self.grid, self.comm, self._previous, extra=(obs,))
+        self._previous = rec.simulation
+        self.runs += 1
+        self.tangent_solves += obs.solves
+        y = sample(rec, self.data.observable, self.data.t)
+        cols = []
+        for f in free:
+            rows = [dict(t=r["t"], d=o[f"d_{f.name}"]) for r, o in zip(rec.rows, obs.rows)]
+            cols.append(sample(_Rows(rows), "d", self.data.t))
+        return y, np.column_stack(cols)
+
+
+class _Rows:
+    def __init__(self, rows: list[dict]):
+        self.rows = rows
 
 
 def sample(rec: Any, column: str, times: np.ndarray) -> np.ndarray:

@@ -65,13 +65,16 @@ from ..validation import (
 __all__ = [
     "MODELS",
     "OBSERVABLES",
+    "TANGENT_FIELDS",
     "BlockParams",
     "BlockStrains",
     "Params",
     "block_material",
     "block_scene",
     "exact_strain",
+    "linear_observable",
     "load_history",
+    "material_of",
     "run",
     "run_block",
     "simulate",
@@ -317,19 +320,31 @@ def run(p: BlockParams, out: str | None = None, comm: MPI.Comm = MPI.COMM_WORLD
 
 
 def simulate(p: BlockParams, grid: TimeGrid | None = None,
-             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None,
+             extra: tuple = ()) -> Record:
     """The block's record (its columns are :data:`OBSERVABLES`) on ``grid`` (default: the
     grid of ``p``); what a fit evaluates. The mesh of a ``previous`` simulation is reused
-    when the geometry is the same."""
+    when the geometry is the same; ``extra`` observers are added."""
     sc = block_scene(p)
     if grid is not None:
         sc = replace(sc, time=grid)
-    return runner.run(sc, [BlockStrains(p)], comm=comm,
+    return runner.run(sc, [BlockStrains(p), *extra], comm=comm,
                       body=runner.reusable_body(sc, previous))
 
 
 #: the record's columns a fit can compare with data (the first is the default)
 OBSERVABLES = ("strain_zz", "strain_rr")
+#: the parameters that change only the material (tangent sensitivities apply)
+TANGENT_FIELDS = ("E0", "E1", "eta1", "E", "eta", "k", "eta2")
+#: the scene's material law of given parameters (for tangent sensitivities)
+material_of = block_material
+
+
+def linear_observable(p: BlockParams, name: str) -> Any:
+    """``(sim, u) -> value`` of an observable linear in the displacement ``u``."""
+    comp, size = {"strain_zz": (1, p.height), "strain_rr": (0, p.width)}[name]
+    top = np.array([[p.width, p.height]])
+    return lambda sim, u: float(sim.point_values(top, u)[0, comp] / size)
 
 #: the key results the CLI prints, and the time series (printed by --json only with --series)
 REPORT = (("max_rel_error", "max |ε_h − ε| / max |ε| (closed form)", ""),

@@ -56,9 +56,12 @@ from ..validation import (
 __all__ = [
     "OBSERVABLES",
     "PARAMETER_SETS",
+    "TANGENT_FIELDS",
     "Params",
     "StretcherObserver",
     "StretcherParams",
+    "linear_observable",
+    "material_of",
     "plot_strains",
     "run",
     "run_stretcher",
@@ -371,19 +374,37 @@ def plot_strains(folder: Path, result: dict[str, Any], stem: str = "stretcher") 
 
 
 def simulate(p: StretcherParams, grid: TimeGrid | None = None,
-             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None,
+             extra: tuple = ()) -> Record:
     """The stretcher's record (its columns include :data:`OBSERVABLES`) on ``grid``
     (default: the grid of ``p``); what a fit evaluates. The mesh of a ``previous``
-    simulation is reused when the geometry is the same."""
+    simulation is reused when the geometry is the same; ``extra`` observers are added."""
     sc = stretcher_scene(p, outputs=Outputs(xdmf=False))
     if grid is not None:
         sc = replace(sc, time=grid)
-    return runner.run(sc, [StretcherObserver(p)], comm=comm,
+    return runner.run(sc, [StretcherObserver(p), *extra], comm=comm,
                       body=runner.reusable_body(sc, previous))
 
 
 #: the record's columns a fit can compare with data (the first is the default)
 OBSERVABLES = ("strain_axis", "strain_perp")
+#: the parameters that change only the material (tangent sensitivities apply)
+TANGENT_FIELDS = ("k_cortex", "eta1_cortex", "eta2_cortex", "k_cyto", "eta1_cyto",
+                  "eta2_cyto", "alpha")
+#: the scene's material law of given parameters (for tangent sensitivities)
+material_of = stretcher_material
+
+
+def linear_observable(p: StretcherParams, name: str) -> Any:
+    """``(sim, u) -> value`` of an observable linear in the displacement ``u``."""
+    index = OBSERVABLES.index(name)
+    made: dict[str, AxisStrains] = {}
+
+    def value(sim: Any, u: Any) -> float:
+        if "axis" not in made:
+            made["axis"] = AxisStrains(sim, p.radius)
+        return made["axis"](u)[index]
+    return value
 
 #: the key results the CLI prints, and the time series (printed by --json only with --series)
 REPORT = (("peak_strain_axis", "peak strain along the laser axis", ""),
