@@ -31,7 +31,6 @@ coarsest uniform grid, and of the cheapest graded grid, that reach the same erro
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from pathlib import Path
@@ -42,7 +41,7 @@ from mpi4py import MPI
 
 from dolfinx_cell import demo_support, runner
 from dolfinx_cell.analytic.creep import creep_compliance, fluid3_as_prony
-from dolfinx_cell.io import save_figure
+from dolfinx_cell.io import save_figure, write_json
 from dolfinx_cell.materials import elastic, fluid3
 from dolfinx_cell.scene import TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, BlockStrains, block_scene, exact_strain
@@ -225,9 +224,8 @@ def main() -> list[dict[str, Any]]:
         results.append(study(make(), quick))
     if COMM.rank == 0:
         out.mkdir(parents=True, exist_ok=True)
-        tmp = out / "bench_adaptive.json.tmp"
-        tmp.write_text(json.dumps(results, indent=1))
-        tmp.replace(out / "bench_adaptive.json")
+    write_json(out / "bench_adaptive.json", results, COMM)  # atomic, rank 0
+    if COMM.rank == 0:
         _plot(results, out / "bench_adaptive.png")
     return results
 
