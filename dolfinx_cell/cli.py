@@ -191,7 +191,7 @@ def _fit_parser(scene: str, mod: Any) -> tuple[_Parser, list[str]]:
     p.description = f"fit parameters of: {SCENES[scene][1]}"
     g = p.add_argument_group("fit")
     g.add_argument("--data", metavar="FILE", help="CSV with columns t, the observable and "
-                   "optionally sigma (see dolfinx_cell/fitting/data.py)")
+                   "optionally sigma ('# units: t=s, ...' as a comment; see docs/fitting.md)")
     g.add_argument("--batch", metavar="DIR", help="fit every *.csv in DIR (over the MPI "
                    "ranks); writes fits.csv and fits.json with --out")
     g.add_argument("--free", metavar="NAME[,NAME...]", required=True,
