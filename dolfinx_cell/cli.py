@@ -268,7 +268,11 @@ def run_fit(argv: Sequence[str]) -> dict:
                           for r in rows), flush=True)
         return result
     data = read_csv(args.data, args.observable, tuple(mod.OBSERVABLES))
-    result = fit(mod, params, data, free, bounds, progress=args.progress).as_dict()
+    from mpi4py import MPI
+
+    # one curve: every forward run uses all ranks (a batch gives each rank its own fits)
+    result = fit(mod, params, data, free, bounds, comm=MPI.COMM_WORLD,
+                 progress=args.progress).as_dict()
     result["scene"] = scene
     if folder is not None:
         write_fit(folder, result)

@@ -317,3 +317,22 @@ def test_stretcher_recovery_without_noise():
     r = fit(stretcher, start, data, free, grid=TimeGrid.frozen(np.r_[0.0, t], true.t_end))
     for n in free:
         assert abs(r.estimates[n] / getattr(true, n) - 1) < 1e-6, r.estimates
+
+
+def test_cli_fit_on_two_ranks_matches_serial(tmp_path, capsys):
+    """One curve under mpiexec -n 2: every forward run uses both ranks, and the estimates
+    are the serial ones."""
+    true = block.BlockParams(model="kv", t_off=30.0, dt=2.0)
+    data, _ = synthetic(true, dt=2.0)
+    f = _csv(tmp_path / "cell.csv", data, noise=0.01)
+    argv = ["fit", "block", "--model", "kv", "--t-off", "30", "--dt", "2", "--E", "0.3",
+            "--data", str(f), "--free", "E,eta", "--json"]
+    assert main(argv) == 0
+    serial = json.loads(capsys.readouterr().out)
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    out = subprocess.run(["mpiexec", "-n", "2", sys.executable, "-m", "dolfinx_cell", *argv],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600,
+                         check=True)
+    two = json.loads(out.stdout.strip().splitlines()[-1])
+    for n in ("E", "eta"):
+        assert abs(two["estimates"][n] / serial["estimates"][n] - 1) < 1e-8
