@@ -34,7 +34,7 @@ import os
 import sys
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +45,7 @@ from . import PROGRESS_ENV
 from .errors import Interrupted, SolverError, ValidityStop
 from .interrupts import DeferredSignals
 
-__all__ = ["Observer", "Record", "reusable_body", "run"]
+__all__ = ["Observer", "Record", "rerun", "reusable_body", "run"]
 
 #: observer(sim) -> row of scalars (optional methods ``start(sim)`` and ``stop(row)``)
 Observer = Callable[[Any], Mapping[str, Any]]
@@ -230,6 +230,16 @@ def run(
         raise
     write(complete=True)
     return rec
+
+
+def rerun(scene: Any, observers: Sequence[Observer], grid: Any = None,
+          comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
+    """:func:`run` without files, on ``grid`` (default: the scene's own), reusing the
+    mesh of a ``previous`` simulation when the geometry is the same (what a fit's forward
+    runs do)."""
+    if grid is not None:
+        scene = replace(scene, time=grid)
+    return run(scene, observers, comm=comm, body=reusable_body(scene, previous))
 
 
 def reusable_body(scene: Any, previous: Any) -> Any:

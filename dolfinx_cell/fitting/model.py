@@ -148,7 +148,7 @@ class ForwardModel:
         rec = self.module.simulate(self.params_at(x), self.grid, self.comm, self._previous)
         self._previous = rec.simulation
         self.runs += 1
-        return sample(rec, self.data.observable, self.data.t)
+        return sample(rec.rows, self.data.observable, self.data.t)
 
     def tangent_candidates(self) -> list[int]:
         """Indices of the free parameters whose sensitivities can be tangent-linear: they
@@ -178,23 +178,15 @@ class ForwardModel:
         self._previous = rec.simulation
         self.runs += 1
         self.tangent_solves += obs.solves
-        y = sample(rec, self.data.observable, self.data.t)
-        cols = []
-        for f in free:
-            rows = [dict(t=r["t"], d=o[f"d_{f.name}"]) for r, o in zip(rec.rows, obs.rows)]
-            cols.append(sample(_Rows(rows), "d", self.data.t))
+        y = sample(rec.rows, self.data.observable, self.data.t)
+        cols = [sample(obs.rows, f"d_{f.name}", self.data.t) for f in free]
         return y, np.column_stack(cols)
 
 
-class _Rows:
-    def __init__(self, rows: list[dict]):
-        self.rows = rows
-
-
-def sample(rec: Any, column: str, times: np.ndarray) -> np.ndarray:
-    """``column`` of a record at ``times`` (the state after any jump there)."""
+def sample(rows: Sequence[Mapping[str, Any]], column: str, times: np.ndarray) -> np.ndarray:
+    """``column`` of a run's rows at ``times`` (the state after any jump there)."""
     at = {}
-    for row in rec.rows:
+    for row in rows:
         at[float(row["t"])] = float(row[column])  # a later row (after a jump) wins
     missing = [t for t in times if float(t) not in at]
     if missing:

@@ -93,7 +93,7 @@ class TangentObserver:
                  observable: Callable[[Any, Any], float], log: Sequence[bool]):
         self.names, self.params, self.material_of = list(names), params, material_of
         self.observable, self.log = observable, list(log)
-        self.rows: list[dict[str, float]] = []
+        self.rows: list[dict[str, float]] = []  # t and d_<name> at every observation
         self.solves = 0  # tangent back-substitutions
 
     # ---------------------------------------------------------------- set-up
@@ -190,5 +190,5 @@ class TangentObserver:
     # ---------------------------------------------------------------- observe
     def __call__(self, sim: Any) -> dict[str, float]:
         row = {f"d_{p.name}": float(self.observable(sim, p.du)) for p in self.pars}
-        self.rows.append(row)
-        return {}
+        self.rows.append({"t": float(sim.t), **row})
+        return {}  # the derivatives stay here, out of the scene's record

@@ -29,7 +29,7 @@ Table 3.1) gives uniform steps, needed for the load step and for graded steps.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -325,11 +325,7 @@ def simulate(p: BlockParams, grid: TimeGrid | None = None,
     """The block's record (its columns are :data:`OBSERVABLES`) on ``grid`` (default: the
     grid of ``p``); what a fit evaluates. The mesh of a ``previous`` simulation is reused
     when the geometry is the same; ``extra`` observers are added."""
-    sc = block_scene(p)
-    if grid is not None:
-        sc = replace(sc, time=grid)
-    return runner.run(sc, [BlockStrains(p), *extra], comm=comm,
-                      body=runner.reusable_body(sc, previous))
+    return runner.rerun(block_scene(p), [BlockStrains(p), *extra], grid, comm, previous)
 
 
 #: the record's columns a fit can compare with data (the first is the default)

@@ -27,7 +27,7 @@ time); the files written so far stay readable. Files and figure: :mod:`.pipette_
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -352,11 +352,8 @@ def simulate(p: PipetteParams, grid: TimeGrid | None = None,
     (default: the grid of ``p``); what a fit evaluates. The mesh of a ``previous``
     simulation is reused when the geometry is the same. A run that leaves the model's
     range raises :class:`ValidityStop`."""
-    sc = pipette_scene(p, outputs=Outputs(xdmf=False))
-    if grid is not None:
-        sc = replace(sc, time=grid)
-    rec = runner.run(sc, [PipetteObserver(p)], comm=comm,
-                      body=runner.reusable_body(sc, previous))
+    rec = runner.rerun(pipette_scene(p, outputs=Outputs(xdmf=False)), [PipetteObserver(p)],
+                       grid, comm, previous)
     if rec.stopped is not None:
         raise ValidityStop(rec.stopped, rec.summary)
     return rec

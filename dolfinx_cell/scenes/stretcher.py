@@ -25,7 +25,7 @@ inside the "< 6 % up to 2.5 s" the thesis states; strains are linear in σ0.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -379,11 +379,8 @@ def simulate(p: StretcherParams, grid: TimeGrid | None = None,
     """The stretcher's record (its columns include :data:`OBSERVABLES`) on ``grid``
     (default: the grid of ``p``); what a fit evaluates. The mesh of a ``previous``
     simulation is reused when the geometry is the same; ``extra`` observers are added."""
-    sc = stretcher_scene(p, outputs=Outputs(xdmf=False))
-    if grid is not None:
-        sc = replace(sc, time=grid)
-    return runner.run(sc, [StretcherObserver(p), *extra], comm=comm,
-                      body=runner.reusable_body(sc, previous))
+    return runner.rerun(stretcher_scene(p, outputs=Outputs(xdmf=False)),
+                        [StretcherObserver(p), *extra], grid, comm, previous)
 
 
 #: the record's columns a fit can compare with data (the first is the default)
