@@ -53,6 +53,8 @@ SCENES: dict[str, tuple[str, str]] = {
     "block": ("dolfinx_cell.scenes.block", "viscoelastic block creep benchmark (sect. 3.2.5)"),
     "stretcher": ("dolfinx_cell.scenes.stretcher", "optical stretcher, fibroblasts (ch. 4)"),
     "pipette": ("dolfinx_cell.scenes.pipette", "tapered micropipette, neutrophil (ch. 5)"),
+    "compression": ("dolfinx_cell.scenes.compression",
+                    "cell pressed between rigid parallel plates (moving walls)"),
 }
 GENERAL = ("--out", "--json", "--series", "--progress", "--verbose")
 

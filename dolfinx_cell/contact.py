@@ -127,6 +127,7 @@ class ContactSimulation(Simulation):
         self._act = np.zeros(m, dtype=bool)
         self._obs = np.zeros(m, dtype=np.int32)
         self._lam = np.zeros(m)
+        self._shift = np.zeros(len(self.obstacles))  # each wall's travel along its normal
         # lumped boundary weights ∫_Γc φ_i 2πr ds (to turn nodal forces into pressures)
         v = ufl.TestFunction(V)
         ids = tuple(self.body.facets[b] for b in c.boundaries)
@@ -152,9 +153,14 @@ class ContactSimulation(Simulation):
     def gaps(self) -> tuple[np.ndarray, np.ndarray]:
         """(gap, obstacle index) of each owned contact node, nearest wall, current config."""
         y = self._X + self._node_u()
-        gs = np.array([ob.gap(y) for ob in self.obstacles]).reshape(len(self.obstacles), -1)
+        gs = np.array([ob.gap(y) - s for ob, s in zip(self.obstacles, self._shift)]
+                      ).reshape(len(self.obstacles), -1)
         k = np.argmin(gs, axis=0) if len(y) else np.zeros(0, dtype=int)
         return gs[k, np.arange(len(y))], k.astype(np.int32)
+
+    def _move_walls(self, t: float) -> None:
+        """Place the walls where they are at time ``t`` (moving obstacles)."""
+        self._shift = np.array([float(ob.shift(t)) for ob in self.obstacles])
 
     def _normals(self, k: np.ndarray) -> np.ndarray:
         return np.array([ob.normal for ob in self.obstacles])[k].reshape(-1, 2)
@@ -177,12 +183,14 @@ class ContactSimulation(Simulation):
         if self.history.matrix_changed:
             self.solver.mark_matrix_changed()
         self._t_try = 0.0
+        self._move_walls(0.0)
         self._solve_step(0.0, 0.0)
 
     def step(self, t_new: float, after_jump: bool = False) -> None:
         """Advance to ``t_new``; a failed contact solve is halved down to ``dt_min``."""
         saved = (self.u.x.array.copy(), self._act.copy(), self._obs.copy(), self._lam.copy())
         self._t_try = t_new
+        self._move_walls(t_new)
         try:
             super().step(t_new, after_jump)
         except ContactError as err:
@@ -293,7 +301,7 @@ class ContactSimulation(Simulation):
         T.multTranspose(b, bt)
         # Dirichlet values of the constrained components (g(x + u) = g(x) + n·u = 0)
         y0 = self._X[act]
-        g_ref = np.array([self.obstacles[k].gap(y0[j:j + 1])[0]
+        g_ref = np.array([self.obstacles[k].gap(y0[j:j + 1])[0] - self._shift[k]
                           for j, k in enumerate(self._obs[act])]) if len(act) else np.zeros(0)
         rows = np.where(self._fixed_r[act], 2 * self._gidx[act] + 1, 2 * self._gidx[act])
         nz = n[:, 1]

@@ -12,6 +12,11 @@ Because every wall here is straight, the gap is affine in u and this formula is 
 
 Both a UFL form (for the penalty term) and a numpy form (for the node-wise active set
 of the Lagrange-multiplier method) are provided.
+
+**Moving walls.** :class:`Moving` translates a wall by a prescribed time history d(t)
+along a direction e (a plate pressed into a cell, an indenter): at time t its gap is
+g(y, t) = n · (y − p − d(t) e) = g(y) − shift(t) with shift(t) = d(t) n · e. The contact
+solvers evaluate ``shift`` at each step's time; the grid lands on the history's kinks.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["Cone", "Obstacle", "Plane"]
+__all__ = ["Cone", "Moving", "Obstacle", "Plane"]
 
 
 class Obstacle(Protocol):
@@ -38,6 +43,13 @@ class Obstacle(Protocol):
     @property
     def tangent(self) -> np.ndarray:
         """Unit tangent (n_z, −n_r) along the wall (meridian direction)."""
+
+    def shift(self, t: float) -> float:
+        """How far the wall has moved along its normal by time ``t`` (0: it stands still);
+        the gap at ``t`` is ``gap(y) − shift(t)``."""
+
+    def histories(self) -> tuple[Any, ...]:
+        """Time histories whose kinks the time grid must land on (none if it stands)."""
 
 
 @dataclass(frozen=True)
@@ -71,10 +83,56 @@ class Plane:
             return (y[..., :2] - p) @ n
         return n[0] * (y[0] - p[0]) + n[1] * (y[1] - p[1])
 
+    def shift(self, t: float) -> float:
+        return 0.0
+
+    def histories(self) -> tuple[Any, ...]:
+        return ()
+
     def describe(self) -> dict:
         """JSON-friendly description."""
         return {"kind": "plane", "point": list(map(float, self.point)),
                 "normal": self.normal.tolist()}
+
+
+@dataclass(frozen=True)
+class Moving:
+    """A wall translated by ``path(t)`` (a length) along the unit ``direction``."""
+
+    wall: Plane  # the wall at its start (path = 0)
+    path: Any  # TimeFunction: the travel d(t) along ``direction`` (a length)
+    direction: tuple[float, float]  # unit direction (r, z) of the travel
+
+    def __post_init__(self) -> None:
+        e = np.asarray(self.direction, dtype=float)
+        if e.shape != (2,) or not np.all(np.isfinite(e)) or np.linalg.norm(e) == 0:
+            raise ValueError(f"direction must be a non-zero 2-vector, got {self.direction}")
+        if tuple(getattr(self.path, "jumps", ())):
+            raise ValueError(f"a wall moves continuously: its path jumps at "
+                             f"t={self.path.jumps[0]:g} (give it a ramp)")
+
+    @property
+    def normal(self) -> np.ndarray:
+        return self.wall.normal
+
+    @property
+    def tangent(self) -> np.ndarray:
+        return self.wall.tangent
+
+    def gap(self, y: Any) -> Any:
+        return self.wall.gap(y)
+
+    def shift(self, t: float) -> float:
+        e = np.asarray(self.direction, dtype=float)
+        return float(self.path(t)) * float(self.normal @ (e / np.linalg.norm(e)))
+
+    def histories(self) -> tuple[Any, ...]:
+        return (self.path,)
+
+    def describe(self) -> dict:
+        return {"kind": "moving", "wall": self.wall.describe(),
+                "direction": list(map(float, self.direction)),
+                "breakpoints": [float(t) for t in self.path.breakpoints]}
 
 
 @dataclass(frozen=True)

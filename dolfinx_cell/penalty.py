@@ -51,15 +51,22 @@ class PenaltySimulation(ContactSimulation):
         y = x + u
         w = self.kin.weight()
         F, J = 0, 0
-        for ob in self.obstacles:
+        self._shift_c = [fem.Constant(self.mesh, PETSc.ScalarType(0.0))
+                         for _ in self.obstacles]
+        for ob, shift in zip(self.obstacles, self._shift_c):
             n = ufl.as_vector([float(ob.normal[0]), float(ob.normal[1])])
-            g = ob.gap(y)
+            g = ob.gap(y) - shift
             F = F - kappa * ufl.max_value(-g, 0.0) * ufl.dot(n, v) * w * self.ds_c
             J = J + kappa * ufl.conditional(ufl.lt(g, 0.0), 1.0, 0.0) \
                 * ufl.dot(n, du) * ufl.dot(n, v) * w * self.ds_c
         self._Fc, self._Jc = fem.form(F), fem.form(J)
         self._Kc = fem_petsc.create_matrix(self._Jc)
         self._rc = fem_petsc.create_vector(self._Fc)
+
+    def _move_walls(self, t: float) -> None:
+        super()._move_walls(t)
+        for c, s in zip(self._shift_c, self._shift):
+            c.value = s
 
     def _solve_contact(self) -> None:
         """Semi-smooth Newton with backtracking on ‖R‖ (LU of K + K_c each iteration)."""
@@ -155,7 +162,7 @@ class PenaltySimulation(ContactSimulation):
         gmin = self.comm.allreduce(float(np.min(g, initial=np.inf)), op=MPI.MIN)
         k = None
         for j, ob in enumerate(self.obstacles):
-            gj = ob.gap(self._X + self._node_u())
+            gj = ob.gap(self._X + self._node_u()) - self._shift[j]
             if self.comm.allreduce(float(np.min(gj, initial=np.inf)), op=MPI.MIN) == gmin:
                 k = j
                 break

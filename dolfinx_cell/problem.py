@@ -196,7 +196,8 @@ class Simulation:
 
     def histories(self) -> list[TimeFunction]:
         """Every time history of the scene (loads and parameters)."""
-        return [ld.history for ld in self.scene.loads] + self.history.histories()
+        walls = [h for ob in self.scene.obstacles for h in ob.histories()]
+        return [ld.history for ld in self.scene.loads] + self.history.histories() + walls
 
     def solve_static(self) -> None:
         """One solve at t = 0 with the loads' values after any jump at 0 (elastic scenes)."""

@@ -1,4 +1,6 @@
-"""Least-squares fits of a scene's parameters to one curve, with their uncertainty.
+"""Least-squares fits of a scene's parameters to one curve, or to several curves of the
+same scene at once (:func:`fit_curves`: shared free parameters, each curve with its own
+fixed ones), with their uncertainty.
 
 The residual is r_i = (y(t_i; p) − y_i) / σ_i (σ_i = 1 without a ``sigma`` column), the
 cost ½‖r‖², minimized by ``scipy.optimize.least_squares`` (trust-region reflective, with
@@ -35,9 +37,10 @@ import numpy as np
 from mpi4py import MPI
 
 from .data import Data
-from .model import ForwardModel, free_parameters
+from .model import ForwardModel, JointModel, free_parameters
 
-__all__ = ["FD_STEP", "FitResult", "fd_jacobian", "fit", "jacobian", "uncertainty"]
+__all__ = ["FD_STEP", "FitResult", "fd_jacobian", "fit", "fit_curves", "jacobian",
+           "uncertainty"]
 
 FD_STEP = 1e-4  # central-difference step in x
 CORRELATION_LIMIT = 0.99  # |ρ| beyond this: the pair is not separately identifiable
@@ -70,13 +73,14 @@ class FitResult:
     sigma: list[float] | None = None  # data standard deviations
     fitted: list[float] = field(default_factory=list)  # the model at the optimum
     residuals: list[float] = field(default_factory=list)  # weighted residuals r_i
+    curve: list[int] = field(default_factory=list)  # the curve of each point (0, 1, …)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready fields."""
         return dict(self.__dict__)
 
 
-def fd_jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray,
+def fd_jacobian(model: ForwardModel | JointModel, x: np.ndarray, w: np.ndarray,
                 idx: Sequence[int] | None = None) -> np.ndarray:
     """Central-difference columns ∂r/∂x_i for ``idx`` (default: all)."""
     cols = []
@@ -88,7 +92,7 @@ def fd_jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray,
     return np.column_stack(cols) if cols else np.zeros((len(w), 0))
 
 
-def jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray, tangent: list[int]
+def jacobian(model: ForwardModel | JointModel, x: np.ndarray, w: np.ndarray, tangent: list[int]
              ) -> tuple[np.ndarray, np.ndarray | None]:
     """∂r/∂x: tangent-linear columns for ``tangent`` (one forward run for all of them;
     emptied if the scene's simulation does not support it), central differences for the
@@ -107,7 +111,7 @@ def jacobian(model: ForwardModel, x: np.ndarray, w: np.ndarray, tangent: list[in
     return J, y
 
 
-def uncertainty(model: ForwardModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
+def uncertainty(model: ForwardModel | JointModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
                 ) -> dict[str, Any]:
     """Covariance, intervals, correlation, condition number and flags at ``x``."""
     from scipy.stats import t as student
@@ -128,11 +132,12 @@ def uncertainty(model: ForwardModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
     q = float(student.ppf(0.975, dof)) if dof > 0 else math.nan
     ci, flags = {}, []
     for i, f in enumerate(model.free):
-        lo, hi = f.from_x(x[i] - q * sd[i]), f.from_x(x[i] + q * sd[i])
+        lo, hi = (_natural(f, x[i] - q * sd[i]), _natural(f, x[i] + q * sd[i]))
         if not f.log:
             lo, hi = min(lo, hi), max(lo, hi)
         ci[f.name] = [lo, hi]
-        wide = (f.log and hi / lo > DECADE) or (not f.log and lo <= 0 <= hi and lo != hi)
+        wide = (f.log and (lo <= 0 or hi / lo > DECADE)) or (
+            not f.log and lo <= 0 <= hi and lo != hi)
         if dof > 0 and (wide or not math.isfinite(sd[i])):
             flags.append(f"{f.name}: its 95 % interval [{lo:.4g}, {hi:.4g}] spans more than "
                          "a decade: not identifiable from this data")
@@ -174,17 +179,56 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
     Raises:
         ValueError: bad free names, bounds, or data the scene cannot fit (before any solve).
     """
+    return fit_curves(module, [(params, data)], free, bounds, grids=[grid], comm=comm,
+                      progress=progress, max_iterations=max_iterations,
+                      sensitivities=sensitivities)
+
+
+def fit_curves(module: Any, curves: Sequence[tuple[Any, Data]], free: Sequence[str],
+               bounds: Mapping[str, tuple[float, float]] | None = None, *,
+               grids: Sequence[Any] | None = None, comm: MPI.Comm = MPI.COMM_SELF,
+               progress: bool = False, max_iterations: int = 50,
+               sensitivities: str = "auto") -> FitResult:
+    """Fit shared ``free`` fields to several curves of one scene at once.
+
+    Each curve is ``(params, data)``: the scene's parameters of that experiment (e.g. its
+    load's duration) and its data. The free fields start from the first curve's values
+    and must start equal in every curve; the others are the curve's own. The residual is
+    the curves' weighted residuals, concatenated; ``FitResult.curve`` says which curve
+    each point belongs to. Arguments as for :func:`fit` (``grids``: one per curve).
+
+    Raises:
+        ValueError: as :func:`fit`, or curves whose free fields start differently.
+    """
     from scipy.optimize import least_squares
 
     t0 = time.perf_counter()
+    if not curves:
+        raise ValueError("curves must hold at least one (params, data) pair")
+    if sensitivities not in ("auto", "fd"):
+        raise ValueError(f"sensitivities must be 'auto' or 'fd', got {sensitivities!r}")
     choices = tuple(getattr(module, "OBSERVABLES", ()))
-    if choices and data.observable not in choices:
-        raise ValueError(f"observable {data.observable!r} is not one of the scene's "
-                         f"{choices}")
-    fp = free_parameters(params, free, bounds)
-    data.check(float(params.t_end), len(fp))
-    model = ForwardModel(module, params, data, fp, grid, comm)
-    w = 1.0 / data.sigma if data.sigma is not None else np.ones(len(data))
+    first = curves[0][0]
+    fp = free_parameters(first, free, bounds)
+    for k, (params, data) in enumerate(curves):
+        if choices and data.observable not in choices:
+            raise ValueError(f"observable {data.observable!r} is not one of the scene's "
+                             f"{choices}")
+        for f in fp:
+            if float(getattr(params, f.name)) != f.start:
+                raise ValueError(f"curve {k + 1} starts {f.name}={getattr(params, f.name)}, "
+                                 f"curve 1 {f.start:g}: a shared parameter starts equal")
+        data.check(float(params.t_end), len(fp) if len(curves) == 1 else 1)
+    if len(curves) > 1 and sum(len(d) for _, d in curves) < len(fp):
+        raise ValueError(f"{sum(len(d) for _, d in curves)} points cannot determine "
+                         f"{len(fp)} free parameters")
+    grids = list(grids) if grids is not None else [None] * len(curves)
+    model = JointModel([ForwardModel(module, params, data, fp, g, comm)
+                        for (params, data), g in zip(curves, grids)])
+    datas = [d for _, d in curves]
+    y_data = np.concatenate([d.y for d in datas])
+    w = np.concatenate([1.0 / d.sigma if d.sigma is not None else np.ones(len(d))
+                        for d in datas])
     cache: dict[bytes, np.ndarray] = {}
 
     def values(x: np.ndarray) -> np.ndarray:
@@ -195,11 +239,9 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
         return cache[key]
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return (values(x) - data.y) * w
+        return (values(x) - y_data) * w
 
     iteration = [0]
-    if sensitivities not in ("auto", "fd"):
-        raise ValueError(f"sensitivities must be 'auto' or 'fd', got {sensitivities!r}")
     tangent = model.tangent_candidates() if sensitivities == "auto" else []
 
     def jac(x: np.ndarray) -> np.ndarray:
@@ -223,6 +265,8 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
     r = residual(x)
     unc = uncertainty(model, x, J, r)
     seconds = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+    sig = None if any(d.sigma is None for d in datas) else \
+        np.concatenate([d.sigma for d in datas]).tolist()  # type: ignore[misc]
     return FitResult(
         free=[f.name for f in fp],
         estimates={f.name: f.from_x(v) for f, v in zip(fp, x)},
@@ -232,11 +276,20 @@ def fit(module: Any, params: Any, data: Data, free: Sequence[str],
         sensitivity_method={f.name: "tangent" if i in tangent else "fd"
                             for i, f in enumerate(fp)},
         tangent_solves=model.tangent_solves, seconds=seconds, flags=unc["flags"],
-        success=bool(res.success), message=str(res.message), observable=data.observable,
-        t=data.t.tolist(), data=data.y.tolist(),
-        sigma=None if data.sigma is None else data.sigma.tolist(),
-        fitted=values(x).tolist(), residuals=r.tolist())
+        success=bool(res.success), message=str(res.message),
+        observable=datas[0].observable,
+        t=np.concatenate([d.t for d in datas]).tolist(), data=y_data.tolist(), sigma=sig,
+        fitted=values(x).tolist(), residuals=r.tolist(),
+        curve=[k for k, d in enumerate(datas) for _ in range(len(d))])
 
 
-def _show(model: ForwardModel, x: np.ndarray) -> str:
+def _natural(f: Any, x: float) -> float:
+    """``f.from_x(x)``, with ±inf (or 0) where a log parameter's bound overflows."""
+    try:
+        return f.from_x(x)
+    except OverflowError:
+        return math.inf
+
+
+def _show(model: ForwardModel | JointModel, x: np.ndarray) -> str:
     return ", ".join(f"{f.name}={f.from_x(v):.6g}" for f, v in zip(model.free, x))

@@ -28,7 +28,7 @@ from mpi4py import MPI
 from ..scene import TimeGrid
 from .data import Data
 
-__all__ = ["ForwardModel", "FreeParameter"]
+__all__ = ["ForwardModel", "FreeParameter", "JointModel"]
 
 #: default bounds of a log-space parameter: start / SPAN … start · SPAN
 SPAN = 1e3
@@ -120,7 +120,7 @@ class ForwardModel:
         self.runs = 0  # forward runs so far
         self.tangent_solves = 0  # tangent back-substitutions so far
         t_end = float(params.t_end)
-        data.check(t_end, len(free))
+        data.check(t_end, 1)  # the number of points is the fit's to check (all curves)
         self._previous: Any = None  # the last simulation (its mesh is reused if it fits)
         if grid is None:
             rec = module.simulate(params, None, comm)
@@ -181,6 +181,44 @@ class ForwardModel:
         y = sample(rec.rows, self.data.observable, self.data.t)
         cols = [sample(obs.rows, f"d_{f.name}", self.data.t) for f in free]
         return y, np.column_stack(cols)
+
+
+class JointModel:
+    """Several curves of one scene fitted with shared free parameters: each curve its own
+    :class:`ForwardModel` (its own fixed parameters, e.g. the load's duration, and its own
+    frozen grid); the observables are concatenated in the curves' order."""
+
+    def __init__(self, models: Sequence[ForwardModel]):
+        if not models:
+            raise ValueError("a joint fit needs at least one curve")
+        self.models = list(models)
+        self.free = self.models[0].free
+
+    @property
+    def runs(self) -> int:
+        return sum(m.runs for m in self.models)
+
+    @property
+    def tangent_solves(self) -> int:
+        return sum(m.tangent_solves for m in self.models)
+
+    def start(self) -> np.ndarray:
+        return self.models[0].start()
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.models[0].bounds()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([m(x) for m in self.models])
+
+    def tangent_candidates(self) -> list[int]:
+        sets = [set(m.tangent_candidates()) for m in self.models]
+        return sorted(set.intersection(*sets))
+
+    def with_tangent(self, x: np.ndarray, idx: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        parts = [m.with_tangent(x, idx) for m in self.models]
+        return (np.concatenate([y for y, _ in parts]),
+                np.concatenate([d for _, d in parts], axis=0))
 
 
 def sample(rows: Sequence[Mapping[str, Any]], column: str, times: np.ndarray) -> np.ndarray:

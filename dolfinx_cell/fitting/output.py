@@ -32,9 +32,11 @@ def write_fit(folder: Path, result: dict[str, Any], comm: MPI.Comm = MPI.COMM_WO
     """``fit.json``, ``fit.csv`` and ``fit.png`` of one fit in ``folder``."""
     write_json(folder / "fit.json", finite(result), comm)
     sig = result["sigma"] or [""] * len(result["t"])
-    rows = zip(result["t"], result["data"], sig, result["fitted"], result["residuals"])
-    write_csv(folder / "fit.csv", ["t", result["observable"], "sigma", "fit",
-                                   "weighted_residual"], rows, comm)
+    header = ["t", result["observable"], "sigma", "fit", "weighted_residual"]
+    cols = [result["t"], result["data"], sig, result["fitted"], result["residuals"]]
+    if len(set(result.get("curve", ()))) > 1:  # a joint fit: say which curve
+        header, cols = ["curve", *header], [result["curve"], *cols]
+    write_csv(folder / "fit.csv", header, zip(*cols), comm)
     if comm.rank == 0:
         _plot(folder / "fit.png", result)
     comm.barrier()
@@ -56,12 +58,21 @@ def _plot(path: Path, r: dict[str, Any]) -> None:
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 1]})
-    top.errorbar(r["t"], r["data"], yerr=r["sigma"], fmt="o", ms=3, label="data")
-    top.plot(r["t"], r["fitted"], "-", label="fit")
+    curve = r.get("curve") or [0] * len(r["t"])
+    for k in sorted(set(curve)):
+        pick = [i for i, c in enumerate(curve) if c == k]
+        name = f" {k + 1}" if len(set(curve)) > 1 else ""
+        top.errorbar([r["t"][i] for i in pick], [r["data"][i] for i in pick],
+                     yerr=None if r["sigma"] is None else [r["sigma"][i] for i in pick],
+                     fmt="o", ms=3, label=f"data{name}")
+        top.plot([r["t"][i] for i in pick], [r["fitted"][i] for i in pick], "-",
+                 label=f"fit{name}")
     top.set_ylabel(r["observable"])
     top.set_title(", ".join(f"{k} = {v:.4g}" for k, v in r["estimates"].items()), fontsize=9)
     top.legend()
-    bottom.plot(r["t"], r["residuals"], "o", ms=3)
+    for k in sorted(set(curve)):
+        pick = [i for i, c in enumerate(curve) if c == k]
+        bottom.plot([r["t"][i] for i in pick], [r["residuals"][i] for i in pick], "o", ms=3)
     bottom.axhline(0.0, color="k", lw=0.6)
     bottom.set_xlabel("t")
     bottom.set_ylabel("residual / σ" if r["sigma"] else "residual")

@@ -25,7 +25,7 @@ inside the "< 6 % up to 2.5 s" the thesis states; strains are linear in σ0.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -34,28 +34,20 @@ from mpi4py import MPI
 
 from .. import runner
 from ..fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, step
-from ..kinematics import KINEMATICS, kinematics_reason
+from ..kinematics import kinematics_reason
 from ..loads import NormalTraction, Symmetry, cos_power_profile
 from ..materials import GeneralizedMaxwell, fluid3
 from ..meshes import MeshSpec
 from ..observables import AxisStrains, SpringVonMises
-from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
-from ..validation import (
-    DEGREE_MAX,
-    RTOL_DEFAULT,
-    check_even_n,
-    check_int,
-    check_magnitudes,
-    check_nu,
-    check_steps,
-    check_unused,
-)
+from .stretcher_params import FORMS, PARAMETER_SETS, REMODEL_FIELDS, StretcherParams
 
 __all__ = [
+    "FORMS",
     "OBSERVABLES",
     "PARAMETER_SETS",
+    "REMODEL_FIELDS",
     "TANGENT_FIELDS",
     "Params",
     "StretcherObserver",
@@ -71,141 +63,6 @@ __all__ = [
     "summarize",
 ]
 
-#: name -> {"cortex": (k, η1, η2), "cyto": (k, η1, η2), "remodel": None | (η1 cortex final,
-#: η1 cyto final, τ1, τ2)}; Pa and Pa·s.
-PARAMETER_SETS: dict[str, dict[str, Any]] = {
-    "table42-0.2s": {"cortex": (135.0, 60.0, 8.0), "cyto": (20.0, 120.0, 65.0), "remodel": None},
-    "table42-2.5s": {"cortex": (150.0, 1500.0, 7.5), "cyto": (30.0, 3000.0, 75.0),
-                     "remodel": None},
-    "table43": {"cortex": (150.0, 150.0, 7.5), "cyto": (30.0, 300.0, 75.0),
-                "remodel": (3000.0, 6000.0, 0.2, 0.2)},
-}
-FORMS = ("exp", "linear", "log")
-
-
-@dataclass(frozen=True)
-class StretcherParams:
-    """Parameters of the optical-stretcher scene (physical units: µm, s, Pa; mesh sizes are
-    fractions of the radius R, as in every scene). Validated when built."""
-
-    n: int = 18  # exponent of σ0 cosⁿθ; even, >= 0 (Fig. 4.8 uses 18)
-    t_load: float = 2.5  # the load is on for 0 <= t < t_load (s)
-    cortex: float = 0.2  # cortical thickness as a fraction of the radius, in (0, 1)
-    alpha: float = 2.5  # steepness α of the profile (eq. 80-83), >= 0
-    profile: str = choice("exp", FORMS)  # profile form: exp | linear | log
-    params: str = choice("table43", tuple(PARAMETER_SETS))  # parameter set (Tables 4.2, 4.3)
-    k_cortex: float | None = None  # cortex 3pF k (Pa) in place of the set's (None: the set's)
-    eta1_cortex: float | None = None  # cortex η1 (Pa·s; its start when remodeled)
-    eta2_cortex: float | None = None  # cortex η2 (Pa·s)
-    k_cyto: float | None = None  # cytoplasm k (Pa) in place of the set's
-    eta1_cyto: float | None = None  # cytoplasm η1 (Pa·s; its start when remodeled)
-    eta2_cyto: float | None = None  # cytoplasm η2 (Pa·s)
-    sigma0: float = 7.5  # peak normal stress on the laser axis (Pa), > 0
-    radius: float = 13.75  # cell radius (µm)
-    nucleus: float | None = None  # nucleus radius as a fraction of R (None: no nucleus)
-    nucleus_material: tuple[float, float, float] = (600.0, 1.0e5, 75.0)  # nucleus k, η1, η2
-    nu: float = 0.49  # Poisson ratio of every region
-    t_end: float = 6.0  # total simulated time (s)
-    dt: float | None = None  # fixed time step (s) (none: adaptive steps at rtol)
-    rtol: float = RTOL_DEFAULT  # adaptive steps: local error of u relative to max |u|
-    h: float = 0.2  # interior mesh size / R
-    h_surface: float | None = None  # mesh size at the surface / R (None: h)
-    degree: int = 2  # Lagrange degree of the displacement
-    quadrature_degree: int | None = None  # degree of dx and of the history fields (None: 2p)
-    kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
-    vm_time: float | None = None  # time of the von Mises map and maximum (None: t_load)
-    xdmf_times: tuple[float, ...] | None = None  # field output times (None: 0, vm_time, t_end)
-
-    def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> None:
-        """Raise ValueError naming the first bad field (before any mesh or solve)."""
-        check_magnitudes(self)
-        if self.nucleus is None:
-            check_unused(self, {f.name for f in fields(self)} - {"nucleus_material"},
-                         "no nucleus (set --nucleus)")
-        check_even_n(self.n)
-        if not 0.0 < self.cortex < 1.0:
-            raise ValueError(f"cortex fraction must lie in (0, 1), got cortex={self.cortex}")
-        if not (math.isfinite(self.t_load) and self.t_load > 0):
-            raise ValueError(f"t_load must be > 0, got t_load={self.t_load}")
-        if not (math.isfinite(self.t_end) and self.t_end > self.t_load):
-            raise ValueError(f"t_end must be > t_load={self.t_load}, got t_end={self.t_end}")
-        check_steps(self.dt, self.rtol, self.t_load, " (t_load)")
-        for region in ("cortex", "cyto"):
-            for name in ("k", "eta1", "eta2"):
-                v = getattr(self, f"{name}_{region}")
-                if v is not None and not (math.isfinite(v) and v > 0):
-                    raise ValueError(f"{name}_{region} must be > 0, got {name}_{region}={v}")
-        if not (math.isfinite(self.alpha) and self.alpha >= 0):
-            raise ValueError(f"alpha must be >= 0, got alpha={self.alpha}")
-        if self.profile not in FORMS:
-            raise ValueError(f"profile must be one of {FORMS}, got profile={self.profile!r}")
-        if self.params not in PARAMETER_SETS:
-            raise ValueError(
-                f"params must be one of {tuple(PARAMETER_SETS)}, got params={self.params!r}")
-        if not (math.isfinite(self.sigma0) and self.sigma0 > 0):
-            raise ValueError(f"sigma0 must be > 0, got sigma0={self.sigma0}")
-        if not (math.isfinite(self.radius) and self.radius > 0):
-            raise ValueError(f"radius must be > 0, got radius={self.radius}")
-        check_nu(self.nu)
-        if not 0 < self.h <= 1.0:
-            raise ValueError(f"h must lie in (0, 1] (a fraction of the radius), got h={self.h}")
-        if self.h_surface is not None and not 0 < self.h_surface <= self.h:
-            raise ValueError(
-                f"h_surface must lie in (0, h={self.h}], got h_surface={self.h_surface}")
-        check_int("degree", self.degree, 1, DEGREE_MAX)
-        if self.quadrature_degree is not None:
-            check_int("quadrature_degree", self.quadrature_degree, 1, 4 * DEGREE_MAX)
-        if self.nucleus is not None:
-            if not 0.0 < self.nucleus < self.rho_c:
-                raise ValueError(
-                    f"the nucleus must fit inside the cytoplasm: need 0 < nucleus < "
-                    f"1 - cortex = {self.rho_c:g}, got nucleus={self.nucleus}")
-            if len(self.nucleus_material) != 3 or not all(
-                    math.isfinite(v) and v > 0 for v in self.nucleus_material):
-                raise ValueError("nucleus_material must be three positive numbers (k, eta1, eta2), "
-                                 f"got nucleus_material={self.nucleus_material}")
-        if self.vm_time is not None:
-            self._check_instant("vm_time", self.vm_time)
-        if self.xdmf_times is not None and not self.xdmf_times:
-            raise ValueError("xdmf_times must list at least one time, got none")
-        for v in self.xdmf_times or ():
-            self._check_instant("xdmf_times", v)
-
-    def _check_instant(self, name: str, v: float) -> None:
-        """``v`` must be a time the grid visits: a multiple of dt or a breakpoint (any
-        time of an adaptive grid, which lands on it)."""
-        if not 0 <= v <= self.t_end:
-            raise ValueError(f"{name} must lie in [0, t_end={self.t_end}], got {name}={v}")
-        if self.dt is None:
-            return
-        remodel = PARAMETER_SETS[self.params]["remodel"]
-        breaks = {0.0, self.t_load, self.t_end} | (
-            {remodel[2], remodel[2] + remodel[3]} if remodel else set())
-        k = round(v / self.dt)
-        if abs(v - k * self.dt) > 1e-9 * self.dt and all(abs(v - b) > 1e-9 * self.dt
-                                                          for b in breaks):
-            raise ValueError(f"{name} must be a time of the grid (a multiple of dt={self.dt:g} "
-                             f"or one of {sorted(breaks)}), got {name}={v}")
-
-    @property
-    def rho_c(self) -> float:
-        """Inner radius of the cortex over R."""
-        return 1.0 - self.cortex
-
-    def region_material(self, region: str) -> tuple[float, float, float]:
-        """(k, η1, η2) of ``region`` ("cortex" or "cyto"): the set's, with the overrides."""
-        base = PARAMETER_SETS[self.params][region]
-        over = (getattr(self, f"{n}_{region}") for n in ("k", "eta1", "eta2"))
-        return tuple(float(b if o is None else o) for b, o in zip(base, over))  # type: ignore
-
-    @property
-    def map_time(self) -> float:
-        """Time of the von Mises maximum (the load's last instant by default)."""
-        return self.t_load if self.vm_time is None else float(self.vm_time)
-
 
 def _profile(p: StretcherParams, cortex: float, cyto: float) -> RadialProfile:
     return RadialProfile(cortex, cyto, p.rho_c, p.alpha, p.profile, p.radius)
@@ -213,15 +70,14 @@ def _profile(p: StretcherParams, cortex: float, cyto: float) -> RadialProfile:
 
 def stretcher_material(p: StretcherParams) -> GeneralizedMaxwell:
     """The 3pF with profiled parameters (and a nucleus region if asked for)."""
-    ps = PARAMETER_SETS[p.params]
     (k_co, e1_co, e2_co), (k_cy, e1_cy, e2_cy) = p.region_material("cortex"), \
         p.region_material("cyto")
     k: Field = _profile(p, k_co, k_cy)
     eta2: Field = _profile(p, e2_co, e2_cy)
-    if ps["remodel"] is None:
+    if p.remodel is None:
         eta1: Field = _profile(p, e1_co, e1_cy)
     else:  # eq. 85: each region's η1 ramps on its own schedule, the profile weight fixed
-        f_co, f_cy, tau1, tau2 = ps["remodel"]
+        f_co, f_cy, tau1, tau2 = p.remodel
         eta1 = (Scaled(_profile(p, 1.0, 0.0), delayed_ramp(e1_co, f_co, tau1, tau2))
                 + Scaled(_profile(p, 0.0, 1.0), delayed_ramp(e1_cy, f_cy, tau1, tau2)))
     if p.nucleus is not None:
@@ -387,7 +243,7 @@ def simulate(p: StretcherParams, grid: TimeGrid | None = None,
 OBSERVABLES = ("strain_axis", "strain_perp")
 #: the parameters that change only the material (tangent sensitivities apply)
 TANGENT_FIELDS = ("k_cortex", "eta1_cortex", "eta2_cortex", "k_cyto", "eta1_cyto",
-                  "eta2_cyto", "alpha")
+                  "eta2_cyto", "alpha", "eta1_cortex_final", "eta1_cyto_final")
 #: the scene's material law of given parameters (for tangent sensitivities)
 material_of = stretcher_material
 

@@ -1,0 +1,244 @@
+"""A cell compressed between two rigid parallel plates (a moving obstacle).
+
+The cell is a sphere of radius R, axisymmetric about z, with the equatorial symmetry
+plane: a quarter disk in (r, z) with ``axis`` (u_r = 0) and ``equator`` (u_z = 0). The
+upper plate starts touching the pole, z = R, and moves down by d(t) = ``approach`` · R ·
+min(t / t_ramp, 1): the plate travel per plate (the lower plate is the mirror image).
+After the ramp it holds, so a viscoelastic cell relaxes at constant compression (a
+stress-relaxation test). Contact is frictionless, by multipliers (exact, no
+penetration) or by a penalty, and finite strain is the default (the compression is
+tens of percent of R).
+
+Observables: the plate force F (the wall's reaction, positive in compression), the
+contact radius a (the largest current r of a node in contact) and the plate travel d.
+The small-approach reference is Hertz's sphere on a rigid flat,
+F_H = (4/3) E/(1 − ν²) √R d^{3/2}, a = √(R d), reported beside the computed force.
+
+Units: µm, s, Pa; forces in nN (1 Pa·µm² = 1 pN). Mesh sizes are fractions of R.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from mpi4py import MPI
+
+from .. import runner
+from ..fields import PiecewiseLinear
+from ..kinematics import KINEMATICS, kinematics_reason
+from ..loads import Symmetry
+from ..materials import GeneralizedMaxwell, elastic, kelvin_voigt, sls
+from ..meshes import MeshSpec
+from ..obstacles import Moving, Plane
+from ..params import choice
+from ..runner import Record
+from ..scene import (
+    CONTACT_METHODS,
+    ContactSettings,
+    Discretization,
+    Geometry,
+    Outputs,
+    Scene,
+    TimeGrid,
+)
+from ..validation import (
+    RTOL_DEFAULT,
+    check_int,
+    check_magnitudes,
+    check_nu,
+    check_steps,
+    check_unused,
+)
+
+__all__ = ["OBSERVABLES", "CompressionParams", "Params", "compression_material",
+           "compression_scene", "hertz", "observe", "run", "run_compression", "simulate"]
+
+PN_PER_NN = 1e3
+MODELS = ("elastic", "kv", "sls")
+
+
+@dataclass(frozen=True)
+class CompressionParams:
+    """Parameters of the parallel-plate compression scene (µm, s, Pa; mesh sizes are
+    fractions of R). Validated when built."""
+
+    radius: float = 10.0  # cell radius R (µm)
+    approach: float = 0.3  # plate travel per plate at the end of the ramp / R, in (0, 0.6]
+    t_ramp: float = 1.0  # duration of the plates' ramp (s)
+    t_end: float = 1.0  # total time (s), >= t_ramp (the plates hold after the ramp)
+    model: str = choice("elastic", MODELS)  # elastic | kv | sls
+    E: float = 1000.0  # Young's modulus (Pa; the SLS's equilibrium spring E0)
+    nu: float = 0.3  # Poisson ratio
+    eta: float = 1000.0  # kv: dashpot η; sls: the branch's η1 (Pa·s)
+    E1: float = 1000.0  # sls: the Maxwell branch's spring (Pa)
+    contact: str = choice("lagrange", CONTACT_METHODS)  # contact by multipliers or penalty
+    penalty_factor: float = 1e3  # penalty factor β (κ = β E / (h_surface R)), in [1, 1e8]
+    h: float = 0.2  # interior mesh size / R
+    h_surface: float = 0.05  # mesh size at the surface / R
+    degree: int = 2  # Lagrange degree
+    dt: float | None = None  # fixed time step (s) (None: adaptive steps at rtol)
+    rtol: float = RTOL_DEFAULT  # adaptive steps: local error of u relative to max |u|
+    kinematics: str = choice("finite-strain", tuple(KINEMATICS))  # finite-strain | small-strain
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad field (before any mesh or solve)."""
+        check_magnitudes(self)
+        names = {f.name for f in fields(self)}
+        if self.model not in MODELS:
+            raise ValueError(f"model must be one of {MODELS}, got model={self.model!r}")
+        unused = {"elastic": {"eta", "E1"}, "kv": {"E1"}, "sls": set()}[self.model]
+        check_unused(self, names - unused, f"model={self.model!r}")
+        if self.contact != "penalty":
+            check_unused(self, names - {"penalty_factor"}, f"contact={self.contact!r}")
+        for name in ("radius", "t_ramp", "E", "eta", "E1", "h", "h_surface"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {name}={v}")
+        if not 0.0 < self.approach <= 0.6:  # beyond, the cell flattens into a disk
+            raise ValueError(f"approach must lie in (0, 0.6] (plate travel / R), got "
+                             f"approach={self.approach}")
+        if not (math.isfinite(self.t_end) and self.t_end >= self.t_ramp):
+            raise ValueError(f"t_end must be >= t_ramp={self.t_ramp}, got t_end={self.t_end}")
+        check_nu(self.nu)
+        if not 1.0 <= self.penalty_factor <= 1e8:
+            raise ValueError(f"penalty_factor must lie in [1, 1e8], got "
+                             f"penalty_factor={self.penalty_factor}")
+        if self.h > 1.0 or self.h_surface > self.h:
+            raise ValueError(f"need h_surface <= h <= 1 (fractions of the radius), got "
+                             f"h={self.h}, h_surface={self.h_surface}")
+        check_int("degree", self.degree, 1, 2)
+        check_steps(self.dt, self.rtol, self.t_ramp, " (t_ramp)")
+        if self.contact not in CONTACT_METHODS:
+            raise ValueError(f"contact must be one of {CONTACT_METHODS}, got "
+                             f"contact={self.contact!r}")
+
+
+def compression_material(p: CompressionParams) -> GeneralizedMaxwell:
+    """The cell's law: elastic E, Kelvin–Voigt (E, η) or SLS (E, E1, η)."""
+    if p.model == "kv":
+        return kelvin_voigt(p.E, p.eta, p.nu)
+    if p.model == "sls":
+        return sls(p.E, p.E1, p.eta, p.nu)
+    return elastic(p.E, p.nu)
+
+
+def plate(p: CompressionParams) -> Moving:
+    """The upper plate: z = R at t = 0, moving down by approach · R over the ramp."""
+    R = p.radius
+    path = PiecewiseLinear.of([0.0, p.t_ramp], [0.0, p.approach * R])
+    return Moving(Plane((0.0, R), (0.0, -1.0)), path, (0.0, -1.0))
+
+
+def compression_scene(p: CompressionParams, outputs: Outputs = Outputs()) -> Scene:
+    """The scene of parameters ``p``."""
+    R = p.radius
+    return Scene(
+        name="compression",
+        geometry=Geometry("quarter_disk", {"radius": R},
+                          MeshSpec(h=p.h * R,
+                                   h_surface=p.h_surface * R if p.h_surface < p.h else None,
+                                   refine_width=0.3 * R, order=2)),
+        material=compression_material(p),
+        loads=(),
+        constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
+        obstacles=(plate(p),),
+        contact=ContactSettings(method=p.contact, boundaries=("surface",),
+                                penalty_stiffness=p.penalty_factor * p.E / (p.h_surface * R),
+                                length_scale=R, dt_min=1e-3 * p.t_ramp),
+        time=TimeGrid.make(p.t_end, p.dt, p.rtol),
+        discretization=Discretization(degree=p.degree, kinematics=p.kinematics),
+        outputs=outputs,
+        units="physical",
+    )
+
+
+def hertz(p: CompressionParams, d: float) -> tuple[float, float]:
+    """Hertz's (force in nN, contact radius in µm) of the sphere on a flat at travel d."""
+    Es = p.E / (1.0 - p.nu**2)
+    return 4.0 / 3.0 * Es * math.sqrt(p.radius) * d**1.5 / PN_PER_NN, math.sqrt(p.radius * d)
+
+
+def observe(sim: Any, p: CompressionParams) -> dict[str, float]:
+    """Plate travel, force, contact radius, penetration and Hertz's values."""
+    d = float(sim.obstacles[0].shift(sim.t))
+    force = -float(sim.contact_force()[1]) / PN_PER_NN
+    nd = sim.contact_nodes()
+    r_act = nd["y"][nd["active"], 0]
+    fh, ah = hertz(p, d)
+    return {"t": float(sim.t), "travel_um": d, "force_nN": force,
+            "contact_radius_um": float(r_act.max()) if len(r_act) else 0.0,
+            "hertz_force_nN": fh, "hertz_radius_um": ah,
+            "max_penetration_um": sim.max_penetration()}
+
+
+def summarize(p: CompressionParams, rec: Record) -> dict[str, Any]:
+    """The state at the end of the ramp and at the end, and the series."""
+    rows = rec.rows
+    at_ramp = next(r for r in rows if r["t"] >= p.t_ramp * (1 - 1e-12))
+    c = rec.simulation.counters
+    return {
+        "params": asdict(p),
+        "travel_um": at_ramp["travel_um"],
+        "force_nN": at_ramp["force_nN"],
+        "contact_radius_um": at_ramp["contact_radius_um"],
+        "hertz_force_nN": at_ramp["hertz_force_nN"],
+        "final_force_nN": rows[-1]["force_nN"],
+        "max_penetration": max(r["max_penetration_um"] for r in rows) / p.radius,
+        "kinematics": p.kinematics,
+        "kinematics_reason": kinematics_reason(p.kinematics, "finite-strain",
+                                               "the compression is tens of percent of R"),
+        "newton_iterations_total": c.newton_iterations + c.active_set_iterations,
+        "step_cuts": c.step_cuts,
+        "num_dofs": rec.simulation.num_dofs(),
+        "run_time_s": rec.wall_time,
+        "series": rows,
+    }
+
+
+class CompressionObserver:
+    """Observer: :func:`observe` at every output time."""
+
+    def __init__(self, p: CompressionParams):
+        self.p = p
+
+    def __call__(self, sim: Any) -> dict[str, float]:
+        return observe(sim, self.p)
+
+
+def run_compression(p: CompressionParams = CompressionParams(), out: str | None = None,
+                    comm: MPI.Comm = MPI.COMM_WORLD) -> dict[str, Any]:
+    """Run the scene; returns the result (force at the end of the ramp, series, counters).
+
+    With ``out``: ``compression.csv``/``compression.json`` and ``compression.xdmf``.
+    """
+    rec = runner.run(compression_scene(p), [CompressionObserver(p)], out, comm,
+                     summarize=lambda r: summarize(p, r))
+    return rec.summary
+
+
+def simulate(p: CompressionParams, grid: TimeGrid | None = None,
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
+    """The scene's record (its columns include :data:`OBSERVABLES`) on ``grid``; what a
+    fit evaluates (e.g. E and η from a force-relaxation curve)."""
+    return runner.rerun(compression_scene(p, outputs=Outputs(xdmf=False)),
+                        [CompressionObserver(p)], grid, comm, previous)
+
+
+#: the record's columns a fit can compare with data (the first is the default)
+OBSERVABLES = ("force_nN", "contact_radius_um")
+#: the key results the CLI prints, and the time series (printed by --json only with --series)
+REPORT = (("travel_um", "plate travel at the end of the ramp", "µm"),
+          ("force_nN", "plate force there", "nN"),
+          ("hertz_force_nN", "  Hertz (small-approach theory)", "nN"),
+          ("contact_radius_um", "contact radius", "µm"),
+          ("final_force_nN", "plate force at t_end", "nN"),
+          ("max_penetration", "largest penetration / R", ""),
+          ("run_time_s", "run time", "s"))
+SERIES = ("series",)
+Params = CompressionParams
+run = run_compression
