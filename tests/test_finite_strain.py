@@ -294,3 +294,86 @@ def test_updated_mesh_emulation_tends_to_small_strain():
 def test_updated_mesh_refuses_what_it_does_not_emulate():
     with pytest.raises(ValueError, match="kinematics='updated'"):
         make_simulation(block_scene(BlockParams(kinematics="updated", model="kv")))
+
+
+def _sls_cycle_reference(times, sigma, E0, E1, tau, nu):
+    """(λr, λz) of the finite-strain SLS of :func:`_sls_reference` under a uniaxial
+    Cauchy stress ``sigma(t)`` that varies in time (continuous), at ``times``."""
+    def s1(lr, lz):
+        srr, szz = _unit_cauchy(lr, lz, nu)
+        J = lr * lr * lz
+        return J * srr / lr**2, J * szz / lz**2
+
+    guess = [1.0, 1.0]
+
+    def stretches(t, q):
+        def eqs(x):
+            a, b = s1(*x)
+            return [(E0 + E1) * a + q[0], (E0 + E1) * b + q[1] - sigma(t) * x[0]**2 / x[1]]
+        sol, info, _, msg = fsolve(eqs, guess, xtol=1e-14, full_output=True)
+        assert np.max(np.abs(info["fvec"])) < 1e-15, msg
+        guess[:] = sol
+        return sol
+
+    def rhs(t, q):
+        a, b = s1(*stretches(t, q))
+        return [-(q[0] + E1 * a) / tau, -(q[1] + E1 * b) / tau]
+
+    out = np.empty((len(times), 2))
+    q0 = [0.0, 0.0]
+    kinks = sorted({0.0, *sigma.breakpoints, times[-1]})
+    for a, b in zip(kinks[:-1], kinks[1:]):  # piece by piece: σ has kinks
+        last = b == kinks[-1]
+        inside = np.flatnonzero((times >= a) & ((times <= b) if last else (times < b)))
+        sol = solve_ivp(rhs, (a, b), q0, t_eval=np.unique(np.r_[times[inside], b]), rtol=1e-12,
+                        atol=1e-15, method="DOP853")
+        for i, q in zip(inside, sol.y.T):
+            out[i] = stretches(times[i], q)
+        q0 = sol.y[:, -1]
+    return out
+
+
+def test_energy_balance_of_a_load_unload_cycle_at_half_strain():
+    """SLS to 50 % strain under a ramped follower load, held, ramped off and recovered:
+    the work of the load equals the dissipated energy (nothing is stored once the cell
+    has recovered), and the discrete work converges to the scalar model's at O(Δt²)."""
+    from dolfinx_cell.fields import PiecewiseLinear
+    from dolfinx_cell.loads import NormalTraction
+    from dolfinx_cell.scene import TimeGrid
+
+    E0, E1, eta1, nu, s0 = 0.1, 0.2, 2.0, 0.3, 0.07
+    path = PiecewiseLinear.of([0.0, 2.0, 20.0, 22.0], [0.0, 1.0, 1.0, 0.0])
+
+    def sigma(t):
+        return s0 * path(t)
+    sigma.breakpoints = path.breakpoints  # type: ignore[attr-defined]
+    t_end = 300.0
+    fine = np.linspace(0.0, t_end, 30001)
+    ref = _sls_cycle_reference(fine, sigma, E0, E1, eta1 / E1, nu)
+    P = np.array([sigma(t) for t in fine]) * ref[:, 0] ** 2  # nominal stress σ λr²
+    w_ref = float(np.sum(0.5 * (P[1:] + P[:-1]) * np.diff(ref[:, 1])))
+    assert ref[:, 1].max() - 1.0 > 0.5  # half strain, and more
+    assert abs(ref[-1, 1] - 1.0) < 1e-3  # recovered: what is left stored is O(1e-7 E)
+    errors = []
+    for dt in (1.0, 0.5, 0.25):
+        p = BlockParams(sigma0=s0, dt=dt, t_end=t_end, kinematics=FINITE)
+        sc = block_scene(p, material=sls(E0, E1, eta1, nu))
+        sc = replace(sc, loads=(NormalTraction(("top",), s0, path),),
+                     time=TimeGrid(t_end, dt))
+        sim = make_simulation(sc)
+        rows: list[tuple[float, float, float]] = []
+        corner = np.array([[p.width, p.height]])
+
+        def cb(s, rows=rows, p=p, corner=corner):
+            u = s.point_values(corner)[0]
+            rows.append((s.t, 1.0 + u[0] / p.width, 1.0 + u[1] / p.height))
+
+        sim.run(cb)
+        t, lr, lz = np.array(rows).T
+        Pn = np.array([sigma(x) for x in t]) * lr**2
+        work = float(np.sum(0.5 * (Pn[1:] + Pn[:-1]) * np.diff(lz)))
+        assert work > 0  # a cycle dissipates
+        errors.append(abs(work - w_ref) / w_ref)
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    print(f"work {w_ref:.6g}, relative errors {errors}, orders {orders}")
+    assert errors[-1] < 1e-4 and np.all(orders > 1.8), (errors, orders)

@@ -336,3 +336,61 @@ def test_cli_fit_on_two_ranks_matches_serial(tmp_path, capsys):
     two = json.loads(out.stdout.strip().splitlines()[-1])
     for n in ("E", "eta"):
         assert abs(two["estimates"][n] / serial["estimates"][n] - 1) < 1e-8
+
+
+# ---------------------------------------------------------------- several curves at once
+def test_joint_fit_of_two_loadings_recovers_the_shared_parameters():
+    """One KV cell under two load levels and durations: E and η fitted to both curves at
+    once from a factor 3 away (each curve keeps its own load), to 1e-6 relative."""
+    true = block.BlockParams(model="kv", t_off=30.0)
+    other = dataclasses.replace(true, sigma0=0.02, t_off=16.0)
+    (d1, g1), (d2, g2) = synthetic(true, dt=2.0), synthetic(other, dt=2.0)
+    start = {"E": 0.3, "eta": 2.0 / 3}
+    from dolfinx_cell.fitting import fit_curves
+
+    r = fit_curves(block, [(dataclasses.replace(true, **start), d1),
+                           (dataclasses.replace(other, **start), d2)],
+                   ["E", "eta"], grids=[g1, g2])
+    for name in ("E", "eta"):
+        assert abs(r.estimates[name] / getattr(true, name) - 1) < 1e-6
+    assert r.curve == [0] * len(d1) + [1] * len(d2)
+    assert len(r.fitted) == len(d1) + len(d2) and r.sensitivity_method["E"] == "tangent"
+
+
+def test_joint_fit_refuses_curves_that_start_apart():
+    from dolfinx_cell.fitting import fit_curves
+
+    true = block.BlockParams(model="kv", t_off=30.0)
+    d, _ = synthetic(true, dt=6.0)
+    with pytest.raises(ValueError, match="curve 2 starts E=0.2"):
+        fit_curves(block, [(true, d), (dataclasses.replace(true, E=0.2), d)], ["E"])
+    with pytest.raises(ValueError, match="at least one"):
+        fit_curves(block, [], ["E"])
+
+
+def test_tangent_of_the_remodeling_schedule():
+    """The remodeled η1 values of eq. 85 (cortex and cytoplasm) enter only the material:
+    tangent sensitivities, checked against central differences; τ1 and τ2 move the
+    ramp's kinks in time and use differences."""
+    from dolfinx_cell.fitting.estimate import fd_jacobian
+    from dolfinx_cell.scenes import stretcher
+
+    p = stretcher.StretcherParams(h=0.5, degree=1, t_load=1.0, t_end=2.0, dt=0.1,
+                                  eta1_cortex_final=2000.0, eta1_cyto_final=6000.0, tau1=0.3)
+    assert p.remodel == (2000.0, 6000.0, 0.3, 0.2)
+    rec = stretcher.simulate(p, TimeGrid(p.t_end, p.dt))
+    last = {float(r["t"]): float(r["strain_axis"]) for r in rec.rows}
+    t = np.array(sorted(last))[1:]
+    data = Data(t, np.array([last[x] for x in t]), None, "strain_axis")
+    names = ["eta1_cortex_final", "eta1_cyto_final", "tau1"]
+    free = free_parameters(p, names)
+    model = ForwardModel(stretcher, p, data, free, TimeGrid.frozen(np.r_[0.0, t], p.t_end))
+    assert model.tangent_candidates() == [0, 1]
+    x = model.start() + 0.1
+    _, dY = model.with_tangent(x, [0, 1])
+    fd = fd_jacobian(model, x, np.ones(len(data)), [0, 1])
+    for j in range(2):
+        np.testing.assert_allclose(dY[:, j], fd[:, j], rtol=0,
+                                   atol=1e-6 * np.max(np.abs(fd[:, j])))
+    with pytest.raises(ValueError, match="does not remodel"):
+        stretcher.StretcherParams(params="table42-2.5s", tau2=0.5)
