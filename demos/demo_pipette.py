@@ -243,6 +243,22 @@ res["finite_convergence"] = {
         for h, hs, dt in rows
         for r in [run_pipette(replace(fin, h=h, h_surface=hs, dt=dt))]]
     for k, rows in studies.items()}
+# -
+
+# ## The thesis's own scheme: small-strain increments on a moving mesh
+#
+# The thesis did not solve a fixed-mesh problem: it evaluated each step's small-strain
+# increment on the mesh moved by the steps before (its eq. 24–26), with the Kelvin–Voigt
+# dashpot emulated by a stiff Maxwell branch. `kinematics="updated"` is that scheme, with
+# the exact multipliers' contact in place of its node projection: each increment solves
+# the active set from the current nodes (n · Δu = −g(x_n)), then the nodes move. The
+# same rows, beside the other two kinematics.
+
+# +
+upd = replace(base, kinematics="updated")
+res["updated"] = {"passive": levels(upd, runs)}
+for tau in taus:
+    res["updated"][tau] = levels(replace(upd, model="temporal", tau=tau), runs)
 res["run_time_s"] = time.perf_counter() - t0
 # -
 
@@ -263,7 +279,8 @@ res["run_time_s"] = time.perf_counter() - t0
 
 # +
 if comm.rank == 0:
-    md = ["# Tables 5.2–5.4 regenerated (small and finite strain, exact frictionless contact)",
+    md = ["# Tables 5.2–5.4 regenerated (small strain, finite strain and the thesis's "
+          "updated-mesh scheme, exact frictionless contact)",
           "",
           f"Defaults: R = {base.radius} µm, α = {base.half_angle_deg}°, dt = {base.dt} s, "
           f"h = {base.h * base.radius:g}/{base.h_surface * base.radius:g} µm, "
@@ -278,6 +295,10 @@ if comm.rank == 0:
                     {t: res["finite"][t] for t in taus}, THESIS))
     md += angle_table("Half-angle sensitivity at finite strain (passive model)",
                       res["finite_half_angle"])
+    md.append(table("Table 5.2 with the thesis's updated-mesh scheme: passive model",
+                    {"passive": res["updated"]["passive"]}, THESIS))
+    md.append(table("Tables 5.3/5.4 with the thesis's updated-mesh scheme: temporal model",
+                    {t: res["updated"][t] for t in taus}, THESIS))
     md += ["", "### Finite strain: mesh and Δt study (passive, 25 dyn/cm², t = 30 s)", "",
            "| study | h/R | h_surface/R | Δt (s) | dofs | displacement (µm) | D (µm) | "
            "run time (s) |", "|---|---|---|---|---|---|---|---|"]

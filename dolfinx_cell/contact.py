@@ -147,8 +147,13 @@ class ContactSimulation(Simulation):
         return (*super().state_attributes(), "_act", "_obs", "_lam", "last")
 
     # ------------------------------------------------------------------ node data
+    def _unknown(self) -> Any:
+        """The Function the contact solve computes: the displacement (the updated-mesh
+        emulation solves for the step's increment instead, from the current nodes)."""
+        return self.u
+
     def _node_u(self) -> np.ndarray:
-        return self.u.x.array.reshape(-1, 2)[self._cn]
+        return self._unknown().x.array.reshape(-1, 2)[self._cn]
 
     def gaps(self) -> tuple[np.ndarray, np.ndarray]:
         """(gap, obstacle index) of each owned contact node, nearest wall, current config."""
@@ -222,13 +227,14 @@ class ContactSimulation(Simulation):
         c = self.contact
         if self._sum(int(self._act.sum())) == 0:
             self._activate_nearest()
-        u_start = self.u.x.array.copy()
+        w = self._unknown()
+        u_start = w.x.array.copy()
         watch = ChatterWatch()
         for it in range(1, c.max_iterations + 1):
             self.counters.active_set_iterations += 1
-            self.u.x.array[:] = u_start
+            w.x.array[:] = u_start
             self._solve_active(A, b)
-            A.mult(compat.petsc_vec(self.u), self._f)
+            A.mult(compat.petsc_vec(w), self._f)
             self._f.axpy(-1.0, b)
             f = self._f.getArray().reshape(-1, 2)[self._cn]
             n = self._normals(self._obs)
@@ -322,10 +328,11 @@ class ContactSimulation(Simulation):
             for o in (ksp, Kt, T, bt, xv, ut):
                 o.destroy()
             raise ContactError(f"singular contact system (KSP reason {reason})")
-        x = compat.petsc_vec(self.u)
+        w = self._unknown()
+        x = compat.petsc_vec(w)
         T.mult(ut, x)
-        self.u.x.scatter_forward()
-        if not np.all(np.isfinite(self.u.x.array)):
+        w.x.scatter_forward()
+        if not np.all(np.isfinite(w.x.array)):
             raise ContactError("contact solve produced non-finite values")
         for o in (ksp, Kt, T, bt, xv, ut):
             o.destroy()

@@ -13,6 +13,7 @@ nothing special                        :class:`~dolfinx_cell.problem.Simulation`
 ``discretization.formulation="mixed"`` :class:`~dolfinx_cell.mixed.MixedSimulation`
                                        (Taylor–Hood u–p, elastic laws)
 ``kinematics="updated"``               :class:`~dolfinx_cell.updated.UpdatedMeshSimulation`
+``kinematics="updated"`` + obstacles   :class:`~dolfinx_cell.updated.UpdatedContactSimulation`
                                        (the thesis's moving-mesh scheme, an emulation)
 ``kinematics="finite-strain"``         :class:`~dolfinx_cell.nonlinear.NonlinearSimulation`
                                        (total Lagrangian, Newton in every step)
@@ -55,16 +56,18 @@ def simulation_class(scene: Scene) -> type:
                                      (f"{scene.discretization.kinematics} kinematics", finite))
                if on]
     if updated:
-        if len(effects) > 1 or scene.material.has_dashpot:
+        lagrange = scene.contact is None or scene.contact.method == "lagrange"
+        if len(effects) - contact > 1 or scene.material.has_dashpot or not lagrange:
             raise ValueError(f"scene {scene.name!r}: kinematics='updated' (the thesis's scheme) "
-                             "supports quasistatic scenes without contact and laws without a "
-                             "parallel dashpot")
-        if scene.time is not None and scene.time.adaptive:
+                             "supports quasistatic scenes, contact by multipliers and laws "
+                             "without a parallel dashpot (the thesis emulates one by a stiff "
+                             "Maxwell branch)")
+        if scene.time is None or scene.time.adaptive:
             raise ValueError(f"scene {scene.name!r}: kinematics='updated' moves the mesh in "
                              "every step and runs on fixed steps; give dt instead of rtol")
-        from .updated import UpdatedMeshSimulation
+        from .updated import UpdatedContactSimulation, UpdatedMeshSimulation
 
-        return UpdatedMeshSimulation
+        return UpdatedContactSimulation if contact else UpdatedMeshSimulation
     if finite and contact and len(effects) == 2:
         from .finite_contact import FiniteContactSimulation, FinitePenaltySimulation
 

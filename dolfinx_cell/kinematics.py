@@ -195,6 +195,16 @@ class AxisymmetricUpdatedMesh(AxisymmetricSmallStrain):
 
     name = "updated"
 
+    def deformation_gradient(self, u: Any) -> Any:
+        """F = (I − ∇ₓu)⁻¹ on the moved mesh (∇ₓ in the current coordinates; the hoop
+        stretch r/(r − u_r)), for measures of the deformation."""
+        g = ufl.grad(u)
+        x = ufl.SpatialCoordinate(self.mesh)
+        F0 = ufl.as_tensor([[1.0 - g[0, 0], -g[0, 1]], [-g[1, 0], 1.0 - g[1, 1]]])
+        Fi = ufl.inv(F0)
+        return ufl.as_tensor([[Fi[0, 0], Fi[0, 1], 0.0], [Fi[1, 0], Fi[1, 1], 0.0],
+                              [0.0, 0.0, x[0] / (x[0] - u[0])]])
+
 
 #: name -> class of every kinematic description a scene can choose
 KINEMATICS: dict[str, type] = {"small-strain": AxisymmetricSmallStrain,

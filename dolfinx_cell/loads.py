@@ -33,12 +33,19 @@ class NormalTraction:
 
     Positive magnitude pulls outwards (tension); a pressure p pushing on the surface is
     ``magnitude = -p``.
+
+    Where the configuration changes (finite strain, the updated mesh), a *follower* load
+    (the default) acts on the deformed surface with its current normal and area, as a
+    pressure does; a *dead* one (``follower=False``) keeps its reference normal and its
+    force per reference area (a force fixed at its initial value). In small strain both
+    are the same load.
     """
 
     boundaries: tuple[str, ...]  # names of the loaded boundaries
     magnitude: Profile = 1.0  # spatial profile (Pa or nondimensional)
     history: TimeFunction = _ALWAYS  # dimensionless factor of time
     label: str = "normal traction"  # for output
+    follower: bool = True  # follows the deformed surface (else dead, per reference area)
 
     def traction(self, x: Any, n: Any) -> Any:
         """The traction vector at unit history."""

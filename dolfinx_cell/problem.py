@@ -171,18 +171,19 @@ class Simulation:
         if grid is not None and grid.mode != "fixed" and not self.history.time_dependent:
             self.solver.enable_cache()
 
-    def _load_form(self, v: Any, w: Any, normal: Any = None) -> Any:
+    def _load_form(self, v: Any, w: Any, normal: Any = None, dead: Any = None) -> Any:
         """Σ_loads c_k(t) ∫ t_k(x, n) · v w ds (0 without loads), with one Constant c_k per
         load registered in ``_load_constants``; ``normal(n)`` replaces the facet normal n
-        (a follower load's J F⁻ᵀ N)."""
-        x, n = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
-        if normal is not None:
-            n = normal(n)
+        of a follower load (its J F⁻ᵀ N on a reference mesh), ``dead(n)`` that of a dead
+        load (its reference normal and area on a moving mesh)."""
+        x, n0 = ufl.SpatialCoordinate(self.mesh), ufl.FacetNormal(self.mesh)
         self._load_constants: list[tuple[Any, TimeFunction]] = []
         L: Any = 0
         for load in self.scene.loads:
             c = fem.Constant(self.mesh, PETSc.ScalarType(0.0))
             self._load_constants.append((c, load.history))
+            change = normal if load.follower else dead
+            n = n0 if change is None else change(n0)
             tr = load.traction(x, n)
             for b in load.boundaries:
                 self._facets(b)  # validates the name
@@ -387,6 +388,10 @@ class Simulation:
         """Global number of displacement dofs."""
         im = self.V.dofmap.index_map
         return int(im.size_global * self.V.dofmap.index_map_bs)
+
+    def reference_coordinates(self) -> np.ndarray:
+        """Reference (r, z) of every displacement dof (owned and ghost), (n, 2)."""
+        return self.V.tabulate_dof_coordinates()[:, :2]
 
     def point_values(self, points: np.ndarray, u: Any = None) -> np.ndarray:
         """Displacement (or the vector Function ``u`` of the same space) at physical (r, z)

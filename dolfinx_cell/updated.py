@@ -10,8 +10,12 @@ increment Δu solves
 
 the stress is carried incrementally (σ_{n+1} = σ_n + Δσ: the equilibrium spring's part
 σ∞ is stored like the Maxwell branches' h_j, each updated with ε_n(Δu)), and then the
-nodes move, p_{n+1} = p_n + Δu_n. The loads act on the current boundary with its
-current area. It is neither fixed-mesh small strain nor consistent finite strain (no
+nodes move, p_{n+1} = p_n + Δu_n. Follower loads act on the current boundary with its
+current area; dead loads (``NormalTraction(follower=False)``) keep the force of their
+initial configuration, N₀ dA₀ = J₀ F₀⁻ᵀ n da with F₀ = I − ∇ₓu the map back to it (the
+thesis's nodal forces fixed at their initial values; its eq. 56 correction
+F(t) = F₀ (S(t)/S₀)² turns them into the follower load of a uniformly contracting
+section). It is neither fixed-mesh small strain nor consistent finite strain (no
 rotation of the stored stress, no geometric stiffness), and it is here to reproduce and
 explain the thesis's numbers (the block benchmark's creep error of Table 3.1), not as a
 recommended model. The step matrix depends on the geometry, so it is assembled and
@@ -30,11 +34,12 @@ import ufl
 from dolfinx import fem
 
 from . import compat
+from .contact import ContactSimulation
 from .kinematics import elastic_stress
 from .problem import Simulation
 from .solvers import LinearSolver
 
-__all__ = ["UpdatedMeshSimulation"]
+__all__ = ["UpdatedContactSimulation", "UpdatedMeshSimulation"]
 
 
 class UpdatedMeshSimulation(Simulation):
@@ -59,7 +64,7 @@ class UpdatedMeshSimulation(Simulation):
         if h.h_pred is not None:
             known = known + kin.to_tensor(h.h_pred.function)
         L = -ufl.inner(known, eps_v) * w * self.dx
-        L = L + self._load_form(v, w)  # on the current boundary
+        L = L + self._load_form(v, w, dead=self._initial_normal)  # current boundary
         self.solver = LinearSolver(a, L, self.bcs, self.du, self.counters, prefix=f"{sc.name}_")
         # geometry nodes of each displacement dof (same element, same local order)
         nodes = compat.geometry_nodes(msh)
@@ -68,6 +73,14 @@ class UpdatedMeshSimulation(Simulation):
         self._node_of_dof[nodes.reshape(-1)] = dofs.reshape(-1)
         self._x_ref = msh.geometry.x.copy()
         self._tree_ref: Any = None
+
+    def _initial_normal(self, n: Any) -> Any:
+        """J₀ F₀⁻ᵀ n on the current mesh: the reference normal times the reference area
+        per current area (F₀ = I − ∇ₓu, with the hoop stretch r₀/r = 1 − u_r/r)."""
+        x = ufl.SpatialCoordinate(self.mesh)
+        F0 = ufl.Identity(2) - ufl.grad(self.u)
+        J0 = ufl.det(F0) * (1.0 - self.u[0] / x[0])
+        return J0 * ufl.inv(F0).T * n
 
     def step(self, t_new: float, after_jump: bool = False) -> None:
         """Solve for Δu on the current mesh (a new step matrix: the geometry changed),
@@ -78,7 +91,7 @@ class UpdatedMeshSimulation(Simulation):
         self._set_loads(t_new, after_jump)
         self.history.prepare(self.t, t_new, dt)
         self.solver.mark_matrix_changed()
-        self.solver.solve()
+        self._solve_increment()
         E_inf = np.asarray(self.history.sample("E_inf", t_new)).reshape(-1, 1)
         self.s_inf.set_values(self.s_inf.values + E_inf * self._ds_inf())
         self.history.update(self.du, self.zero)
@@ -89,6 +102,14 @@ class UpdatedMeshSimulation(Simulation):
         self.u.x.scatter_forward()
         self.t = t_new
         self._after_jump = after_jump
+
+    def _solve_increment(self) -> None:
+        """Solve the step's balance for Δu on the current mesh (contact overrides it)."""
+        self.solver.solve()
+
+    def reference_coordinates(self) -> np.ndarray:
+        """Reference (r, z) of every displacement dof (the mesh has moved by u)."""
+        return self.V.tabulate_dof_coordinates()[:, :2] - self.u.x.array.reshape(-1, 2)
 
     def point_values(self, points: np.ndarray, u: Any = None) -> np.ndarray:
         """Total displacement at material points given by their reference (r, z)."""
@@ -102,3 +123,28 @@ class UpdatedMeshSimulation(Simulation):
             return compat.eval_points(f, np.asarray(points, dtype=float), self._tree_ref)
         finally:
             x[:] = current
+
+
+class UpdatedContactSimulation(ContactSimulation, UpdatedMeshSimulation):
+    """The updated-mesh emulation with frictionless contact by multipliers: each step's
+    increment Δu solves the active-set problem from the current nodes, n · Δu = −g(x_n)
+    on the active nodes (the gap of the current configuration, exact for straight walls),
+    then the mesh moves (the thesis's scheme, with exact contact in place of its node
+    projection)."""
+
+    def _unknown(self) -> Any:
+        return self.du
+
+    def _solve_increment(self) -> None:
+        self._X = self._X_ref + self.u.x.array.reshape(-1, 2)[self._cn]  # nodes now
+        self._solve_contact()
+        self._finish_step()
+
+    def _setup_contact(self) -> None:
+        super()._setup_contact()
+        self._X_ref = self._X.copy()
+
+    def _step_matrix(self) -> Any:
+        if not self.solver.matrix_current:
+            self.solver.assemble_matrix()
+        return self.solver.A

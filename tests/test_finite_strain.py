@@ -291,6 +291,52 @@ def test_updated_mesh_emulation_tends_to_small_strain():
     assert sim.counters.factorizations == len(upd) - 1  # a new step matrix every step
 
 
+def _creep(load: str, kinematics: str, t_end: float = 80.0):
+    """The Table 3.1 block (L_step = 1, Δt = 0.5) with a follower or dead top load: the
+    engineering strain u_z/H at t = 60 and t_end, and the closed form there."""
+    p = BlockParams(kinematics=kinematics, load=load, l_step=1, dt=0.5, t_end=t_end)
+    sim = make_simulation(block_scene(p))
+    last: dict[float, float] = {}
+    sim.run(lambda s: last.__setitem__(
+        s.t, s.point_values(np.array([[p.width, p.height]]))[0][1] / p.height))
+    from dolfinx_cell.scenes.block import exact_strain
+
+    t = np.array([60.0, t_end])
+    return np.array([last[x] for x in t]), exact_strain(p, t)
+
+
+def test_updated_mesh_with_dead_forces_reproduces_table_3_1():
+    """The thesis's scheme with its nodal forces fixed at their initial values: the strain
+    it accumulates (increments over the current length: ln(1 + u/H)) exceeds the closed
+    form by the 9.5 % of Table 3.1 at the end of its Fig. 3.7/3.8 (t = 80), because the
+    true stress grows as the section contracts. A force that follows the section (what
+    eq. 56's correction does) removes that error: what is left is below 1 %."""
+    dead, exact = _creep("dead", "updated")
+    err = np.log1p(dead) / exact - 1
+    assert 0.09 <= err[1] <= 0.10, err  # the thesis's "about 9.5 %", two digits
+    follower, _ = _creep("follower", "updated")
+    assert np.all(np.abs(np.log1p(follower) / exact - 1) < 0.01)
+    assert np.all(dead > follower) and np.all(follower > exact)
+
+
+def test_dead_and_follower_loads_at_finite_strain():
+    """Uniaxial tension of the elastic block at finite strain: a follower load holds the
+    Cauchy stress at σ0, a dead one the nominal stress (force per initial area) at σ0,
+    each against the neo-Hookean closed form of its own stress."""
+    nu, s0 = 0.3, 0.2
+    for load in ("follower", "dead"):
+        p = BlockParams(model="kv", E=1.0, eta=1e-9, sigma0=s0, dt=1.0, t_end=1.0,
+                        kinematics=FINITE, load=load)
+        sim = make_simulation(block_scene(p, material=elastic(1.0, nu)))
+        sim.run()
+        u = sim.point_values(np.array([[p.width, p.height]]))[0]
+        lr, lz = 1.0 + u[0] / p.width, 1.0 + u[1] / p.height
+        srr, szz = _unit_cauchy(lr, lz, nu)
+        assert abs(srr) < 1e-8
+        target = s0 if load == "follower" else s0 / lr**2  # Cauchy = force / current area
+        assert szz == pytest.approx(target, rel=1e-8)
+
+
 def test_updated_mesh_refuses_what_it_does_not_emulate():
     with pytest.raises(ValueError, match="kinematics='updated'"):
         make_simulation(block_scene(BlockParams(kinematics="updated", model="kv")))
@@ -377,3 +423,42 @@ def test_energy_balance_of_a_load_unload_cycle_at_half_strain():
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     print(f"work {w_ref:.6g}, relative errors {errors}, orders {orders}")
     assert errors[-1] < 1e-4 and np.all(orders > 1.8), (errors, orders)
+
+
+def test_updated_mesh_with_contact_holds_the_moving_wall():
+    """The thesis's scheme with contact by multipliers: each increment solves the active
+    set from the current nodes, so the active nodes lie on the plate where it is at every
+    step (a moving wall here), to round-off, and none is beyond it."""
+    from dolfinx_cell.scenes.compression import CompressionParams, compression_scene
+
+    p = CompressionParams(approach=0.2, dt=0.25, h=0.25, h_surface=0.1, kinematics="updated")
+    sim = make_simulation(compression_scene(p))
+    assert type(sim).__name__ == "UpdatedContactSimulation"
+    seen = []
+
+    def check(s):
+        z = p.radius * (1.0 - p.approach * min(s.t / p.t_ramp, 1.0))
+        nd = s.contact_nodes()
+        if s.t > 0:
+            np.testing.assert_allclose(nd["y"][nd["active"], 1], z, rtol=0,
+                                       atol=1e-12 * p.radius)
+            assert nd["y"][:, 1].max() <= z + 1e-12 * p.radius
+        seen.append(-s.contact_force()[1])
+
+    sim.run(check)
+    assert np.all(np.diff(seen) > 0)  # the force grows as the plate comes down
+
+
+def test_updated_mesh_pipette_runs_every_level():
+    from dolfinx_cell.scenes.pipette import PipetteParams, run_pipette
+
+    r = run_pipette(PipetteParams(kinematics="updated", dt=1.0, dp=50.0, h=0.3,
+                                  h_surface=0.15))
+    assert [round(lv["dp_dyn_cm2"]) for lv in r["levels"]] == [25, 50]
+    assert r["max_penetration"] <= 1e-12
+    d25, d50 = (lv["displacement_um"] for lv in r["levels"])
+    assert 0 < d25 < d50
+    with pytest.raises(ValueError, match="fixed steps"):
+        run_pipette(PipetteParams(kinematics="updated"))
+    with pytest.raises(ValueError, match="contact by multipliers"):
+        run_pipette(PipetteParams(kinematics="updated", dt=1.0, contact="penalty"))

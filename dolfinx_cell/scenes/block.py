@@ -84,6 +84,10 @@ __all__ = [
 MODELS = ("sls", "kv", "3pf", "prony", "burgers")
 
 
+#: how the top's traction acts where the configuration changes (finite strain, updated)
+LOADS = ("follower", "dead")
+
+
 @dataclass(frozen=True)
 class BlockParams:
     """Parameters of the block benchmark (defaults: thesis Table 3.1 for the SLS).
@@ -117,6 +121,7 @@ class BlockParams:
     degree: int = 1  # Lagrange degree
     grade: int = 0  # graded sub-steps after each load jump (TimeGrid.grade_after_jumps)
     kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
+    load: str = choice("follower", LOADS)  # follower (σ0 on the deformed top) | dead (σ0·A0)
 
     def __post_init__(self) -> None:
         self.validate()
@@ -144,6 +149,11 @@ class BlockParams:
                     raise ValueError(f"prony_terms[{j}] modulus must be > 0, got {m}")
                 if not (math.isfinite(t) and t > 0):
                     raise ValueError(f"prony_terms[{j}] tau must be > 0, got {t}")
+        if self.kinematics == "small-strain":
+            check_unused(self, {f.name for f in fields(self)} - {"load"},
+                         "kinematics='small-strain' (follower and dead loads are the same)")
+        if self.load not in LOADS:
+            raise ValueError(f"load must be 'follower' or 'dead', got load={self.load!r}")
         check_nu(self.nu)
         if not (math.isfinite(self.sigma0) and self.sigma0 != 0):
             raise ValueError(f"sigma0 must be finite and non-zero (errors are relative to the "
@@ -201,7 +211,8 @@ def block_scene(p: BlockParams = BlockParams(), material: GeneralizedMaxwell | N
         geometry=Geometry("rectangle", {"width": p.width, "height": p.height},
                           MeshSpec(h=p.h * p.width, order=1)),
         material=material if material is not None else block_material(p),
-        loads=(NormalTraction(("top",), p.sigma0, load_history(p), label="σ0"),),
+        loads=(NormalTraction(("top",), p.sigma0, load_history(p), label="σ0",
+                              follower=p.load == "follower"),),
         constraints=(Symmetry("axis", 0), Symmetry("bottom", 1)),
         time=(TimeGrid(p.t_end, p.dt, grade_after_jumps=p.grade) if p.dt is not None
               else TimeGrid.make(p.t_end, None, p.rtol)),

@@ -234,7 +234,7 @@ OBSERVABLES = ("force_nN", "contact_radius_um")
 #: the key results the CLI prints, and the time series (printed by --json only with --series)
 REPORT = (("travel_um", "plate travel at the end of the ramp", "µm"),
           ("force_nN", "plate force there", "nN"),
-          ("hertz_force_nN", "  Hertz (small-approach theory)", "nN"),
+          ("hertz_force_nN", "  Hertz with E, ν (elastic, small approach)", "nN"),
           ("contact_radius_um", "contact radius", "µm"),
           ("final_force_nN", "plate force at t_end", "nN"),
           ("max_penetration", "largest penetration / R", ""),

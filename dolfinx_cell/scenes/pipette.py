@@ -39,7 +39,7 @@ from ..errors import ValidityStop
 from ..fields import Constant, Scaled, TimeFunction, ramp
 from ..kinematics import KINEMATICS, kinematics_reason
 from ..loads import NormalTraction, Symmetry
-from ..materials import kelvin_voigt
+from ..materials import Branch, GeneralizedMaxwell, kelvin_voigt
 from ..meshes import MeshSpec
 from ..obstacles import Cone
 from ..params import choice
@@ -66,6 +66,7 @@ __all__ = [
     "contact_settings",
     "deformed_triangles",
     "observe",
+    "pipette_material",
     "pipette_scene",
     "run",
     "run_pipette",
@@ -194,21 +195,37 @@ def contact_settings(p: PipetteParams) -> ContactSettings:
                            dt_min=p.dt_min, max_iterations=p.max_iterations)
 
 
-def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
-    """The scene of parameters ``p``."""
+#: the thesis's emulation of the dashpot on the updated mesh: a Maxwell branch this many
+#: times stiffer than E (τ = η / (EMULATION · E) ≈ 1.3 ms, so it is the dashpot η to 1e-4)
+EMULATION = 1e4
+
+
+def pipette_material(p: PipetteParams) -> GeneralizedMaxwell:
+    """Kelvin–Voigt (E, η); the temporal model's E and η fall linearly over [0, τ]. On the
+    updated mesh (the thesis's scheme) the dashpot is the thesis's stiff Maxwell branch."""
+    E: Any = p.E
+    tau_b: Any = p.eta / (EMULATION * p.E)
+    eta: Any = p.eta
     if p.model == "temporal":
         E = Scaled(Constant(p.E), ramp(0.0, p.tau, 1.0, 1.0 - p.drop_E))
         eta = Scaled(Constant(p.eta), ramp(0.0, p.tau, 1.0, 1.0 - p.drop_eta))
-        mat = kelvin_voigt(E, eta, p.nu)
-    else:
-        mat = kelvin_voigt(p.E, p.eta, p.nu)
+        tau_b = Scaled(Constant(p.eta / (EMULATION * p.E)), ramp(0.0, p.tau, 1.0,
+                                                                  1.0 - p.drop_eta))
+    if p.kinematics == "updated":
+        return GeneralizedMaxwell(nu=p.nu, E_inf=E, branches=(Branch(EMULATION * p.E, tau_b),),
+                                  name="kv-emulated")
+    return kelvin_voigt(E, eta, p.nu)
+
+
+def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
+    """The scene of parameters ``p``."""
     return Scene(
         name="pipette",
         geometry=Geometry("half_disk", {"radius": p.radius},
                           MeshSpec(h=p.h * p.radius,
                                    h_surface=p.h_surface * p.radius if p.h_surface < p.h else None,
                                    refine_width=0.3 * p.radius, order=2)),
-        material=mat,
+        material=pipette_material(p),
         loads=(NormalTraction(("surface_lower",), -p.dp_initial * DYN_PER_CM2,
                               _pressure_history(p), label="driving pressure ΔP"),),
         constraints=(Symmetry("axis", 0),),

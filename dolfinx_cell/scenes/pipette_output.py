@@ -35,7 +35,7 @@ def deformed_triangles(sim: Any, cell_values: np.ndarray
     """
     n = len(cell_values)
     dofs = compat.cell_dofs(sim.V)[:n]
-    y = sim.V.tabulate_dof_coordinates()[:, :2] + sim.u.x.array.reshape(-1, 2)
+    y = sim.reference_coordinates() + sim.u.x.array.reshape(-1, 2)
     sub = [[0, 5, 4], [1, 3, 5], [2, 4, 3], [3, 4, 5]] if dofs.shape[1] == 6 else [[0, 1, 2]]
     tris = y[dofs[:, sub]].reshape(-1, 3, 2)
     vals = np.repeat(cell_values, len(sub))
