@@ -53,6 +53,7 @@ class FiniteContactSimulation(ContactSimulation, NonlinearSimulation):
         newton, x = self.solver, compat.petsc_vec(self.u)
         owned = self.V.dofmap.index_map.size_local * self.V.dofmap.index_map_bs
         self.newton_residuals = []
+        self._extrapolate()
         for _ in range(newton.max_iterations):
             R = newton.assemble_rhs()
             newton.assemble_matrix()

@@ -91,12 +91,25 @@ class NonlinearSimulation(Simulation):
         local = float(np.min(self._det_f(), initial=np.inf))
         return bool(self.comm.allreduce(local, op=MPI.MIN) > 0.0)
 
+    def _extrapolate(self) -> None:
+        """Start Newton from the linear extrapolation of the last two states,
+        u^n + (Δt/Δt_prev)(u^n − u^{n−1}), inside a smooth stretch of the history (not after
+        a jump or a restart): about one Newton iteration fewer per step."""
+        a = self.step_arguments
+        if self.u_older is None or a.get("restart", True) or not a.get("dt_prev"):
+            return
+        ratio = a["dt"] / a["dt_prev"]
+        self.u.x.array[:] += ratio * (self.u_old.x.array - self.u_older.x.array)
+        if not self.admissible():  # an extrapolation through an inversion: start from u^n
+            self.u.x.array[:] = self.u_old.x.array
+
     def _solve_step(self, t_new: float, dt: float) -> None:
         """Newton; if it fails, the same step with its load change split into 2, 4, …, 64
         increments (the step's equations depend on the final load only, so this is a
         continuation of the solver, not another time discretization)."""
         u0 = self.u.x.array.copy()
         target = [float(c.value) for c, _ in self._load_constants]
+        self._extrapolate()
         try:
             self.solver.solve()
             self._loads_before = target
