@@ -257,6 +257,7 @@ res["finite_convergence"] = {
 # +
 upd = replace(base, kinematics="updated")
 res["updated"] = {"passive": levels(upd, runs)}
+run_pipette(replace(upd, dp=75.0), str(out / "run_dp75_updated"), comm)
 for tau in taus:
     res["updated"][tau] = levels(replace(upd, model="temporal", tau=tau), runs)
 res["run_time_s"] = time.perf_counter() - t0
