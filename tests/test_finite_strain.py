@@ -462,3 +462,34 @@ def test_updated_mesh_pipette_runs_every_level():
         run_pipette(PipetteParams(kinematics="updated"))
     with pytest.raises(ValueError, match="contact by multipliers"):
         run_pipette(PipetteParams(kinematics="updated", dt=1.0, contact="penalty"))
+
+
+def test_cylinder_squeezed_by_a_rigid_tube():
+    """A cylinder in a frictionless rigid tube that closes in by 30 % of its radius (a
+    moving wall), top free: the state is homogeneous, λr = λθ = 0.7 and λz from σzz = 0
+    (a scalar equation of the neo-Hookean law); the tube's force is −σrr times the current
+    wall area 2π r h. Multipliers at finite strain, P1 (exact for a homogeneous state)."""
+    from dolfinx_cell.fields import PiecewiseLinear
+    from dolfinx_cell.obstacles import Moving, Plane
+    from dolfinx_cell.scene import ContactSettings, TimeGrid
+
+    nu, E, squeeze = 0.3, 1.0, 0.3
+    p = BlockParams(kinematics=FINITE, dt=0.25, t_end=1.0)
+    W, H = p.width, p.height
+    tube = Moving(Plane((W, 0.0), (-1.0, 0.0)),
+                  PiecewiseLinear.of([0.0, 1.0], [0.0, squeeze * W]), (-1.0, 0.0))
+    sc = replace(block_scene(p, material=elastic(E, nu)), loads=(), obstacles=(tube,),
+                 contact=ContactSettings(boundaries=("right",), length_scale=W),
+                 time=TimeGrid(1.0, 0.25))
+    sim = make_simulation(sc)
+    sim.run()
+    lr = 1.0 - squeeze
+    lz = fsolve(lambda x: [_unit_cauchy(lr, x[0], nu)[1]], [1.1], xtol=1e-14)[0]
+    u = sim.point_values(np.array([[W, H], [0.5 * W, 0.5 * H]]))
+    np.testing.assert_allclose(1.0 + u[:, 0] / np.array([W, 0.5 * W]), lr, rtol=1e-9)
+    np.testing.assert_allclose(1.0 + u[:, 1] / np.array([H, 0.5 * H]), lz, rtol=1e-9)
+    assert sim.counters.newton_iterations > 0 and lr**2 * lz < 0.5  # a large squeeze
+    srr = E * _unit_cauchy(lr, lz, nu)[0]
+    force = -srr * 2 * math.pi * (W * lr) * (H * lz)
+    assert sim.contact_force()[0] == pytest.approx(-force, rel=1e-8)
+    assert sim.max_penetration() <= 1e-12 * W
