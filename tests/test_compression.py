@@ -161,3 +161,19 @@ def test_moving_plate_on_an_adaptive_grid():
     assert 1.0 in ts  # the ramp's end is landed on
     assert r["max_penetration"] <= 1e-8
     assert r["time_stepping"]["mode"] == "adaptive"
+
+
+@pytest.mark.parametrize("nu", [0.49, 0.499])
+def test_nearly_incompressible_cell_at_half_compression(nu):
+    """ν = 0.49 and 0.499 pressed to half its height (25 % of R per plate) at finite
+    strain with the default P2 element: Newton and the active set converge at every
+    step, nothing penetrates, and the force changes by less than 0.5 % between two
+    meshes (measured 0.13 % and 0.09 %: no locking at this accuracy, so no mixed element
+    is needed here; see docs/compression.md)."""
+    forces = []
+    for kw in (COARSE, MID):
+        r = compression.run_compression(CompressionParams(approach=0.25, nu=nu, dt=0.125,
+                                                          **kw))
+        assert r["max_penetration"] <= 1e-8
+        forces.append(r["force_nN"])
+    assert abs(forces[1] / forces[0] - 1) < 5e-3
