@@ -71,6 +71,9 @@ class FiniteContactSimulation(ContactSimulation, NonlinearSimulation):
             # the error left after an update δ is O(δ²) (quadratic convergence), so an
             # update below UTOL ‖u‖ = 1e-8 ‖u‖ leaves round-off only
             if changed == 0 and du <= UTOL * max(x.norm(), 1e-300):
+                if not self.admissible():  # converged through an inversion: cut the step
+                    raise ContactError("the step would invert an element (det F <= 0 at "
+                                       "a quadrature point)")
                 return
         raise ContactError(f"Newton with contact did not converge in {newton.max_iterations} "
                            f"iterations (last update {self.newton_residuals[-1]:.3e})")

@@ -103,6 +103,14 @@ class NonlinearSimulation(Simulation):
         if not self.admissible():  # an extrapolation through an inversion: start from u^n
             self.u.x.array[:] = self.u_old.x.array
 
+    def _newton(self) -> None:
+        """Newton from the current u; a converged state that inverts an element (det F ≤ 0
+        at a quadrature point) is a failure, never accepted."""
+        self.solver.solve()
+        if not self.admissible():
+            raise SolverError("the step would invert an element (det F <= 0 at a "
+                              "quadrature point)")
+
     def _solve_step(self, t_new: float, dt: float) -> None:
         """Newton; if it fails, the same step with its load change split into 2, 4, …, 64
         increments (the step's equations depend on the final load only, so this is a
@@ -111,7 +119,7 @@ class NonlinearSimulation(Simulation):
         target = [float(c.value) for c, _ in self._load_constants]
         self._extrapolate()
         try:
-            self.solver.solve()
+            self._newton()
             self._loads_before = target
             return
         except SolverError as exc:
@@ -124,7 +132,7 @@ class NonlinearSimulation(Simulation):
                 for i in range(1, n + 1):
                     for (c, _), a, b in zip(self._load_constants, start, target):
                         c.value = a + (b - a) * i / n
-                    self.solver.solve()
+                    self._newton()
             except SolverError:
                 continue
             self._loads_before = target

@@ -177,3 +177,26 @@ def test_nearly_incompressible_cell_at_half_compression(nu):
         assert r["max_penetration"] <= 1e-8
         forces.append(r["force_nN"])
     assert abs(forces[1] / forces[0] - 1) < 5e-3
+
+
+def test_a_step_that_inverts_is_cut_not_accepted(monkeypatch):
+    """If a converged contact-Newton state inverts an element, the step is cut (halved)
+    and retried, never accepted: here the first check reports an inversion once."""
+    from dolfinx_cell.finite_contact import FiniteContactSimulation
+
+    calls = {"n": 0}
+    real = FiniteContactSimulation.admissible
+
+    def once_inverted(self):
+        calls["n"] += 1
+        return False if calls["n"] == 1 else real(self)
+
+    monkeypatch.setattr(FiniteContactSimulation, "admissible", once_inverted)
+    p = CompressionParams(approach=0.2, dt=0.25, **COARSE)
+    sim = make_simulation(compression_scene(p))
+    sim.run()
+    assert sim.counters.step_cuts == 1 and sim.t == p.t_end
+    ref = make_simulation(compression_scene(p))
+    monkeypatch.setattr(FiniteContactSimulation, "admissible", real)
+    ref.run()
+    assert sim.contact_force()[1] == pytest.approx(ref.contact_force()[1], rel=1e-7)
