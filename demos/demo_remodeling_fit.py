@@ -107,10 +107,11 @@ say(f"peak ratio 2.5 s / 0.2 s: data {data_peaks[1] / data_peaks[0]:.3f}, best r
 # ## What this says
 #
 # (Full mode, h = 0.3 R.) No remodeling set reproduces both curves: the best one misfits
-# them by about 10 % of their peaks (rms), and it lies on the edge of the admissible
-# set — the final η1 values run to their upper bounds (the remodeled cell stops flowing
-# altogether) and the cytoplasm's initial η1 towards zero, so the intervals span decades
-# and the set is flagged as not identifiable. The two separate fits also differ in k and
-# η2 (cortex k 135 against 150 Pa, cytoplasm k 20 against 30 Pa): the η1 schedule of
-# eq. 85 alone cannot absorb that. The thesis's "one set fits both" therefore does not
-# hold at a common σ0 and n; see `docs/fitting.md` for the numbers.
+# them by about 10 % of their peaks (rms 9.4 % and 10.4 %), and it lies on the edge of
+# the admissible set — the final η1 values run off towards infinity (the remodeled cell
+# stops flowing) and the cytoplasm's initial η1 towards zero, so the intervals span
+# decades and the set is flagged as not identifiable. The reason is structural: the
+# permanent strain is the dashpot's flow ∫σ/η1 dt, and with one η1(t) for both
+# experiments the 2.5 s load flows at least as much as the 0.2 s load, while the two
+# separate fits leave 0.0043 after the long load and 0.0088 after the short one. See
+# `docs/fitting.md`.

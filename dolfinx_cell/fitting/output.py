@@ -59,20 +59,23 @@ def _plot(path: Path, r: dict[str, Any]) -> None:
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 1]})
     curve = r.get("curve") or [0] * len(r["t"])
-    for k in sorted(set(curve)):
+    for k in sorted(set(curve)):  # one colour per curve: its data, fit and residuals
         pick = [i for i, c in enumerate(curve) if c == k]
         name = f" {k + 1}" if len(set(curve)) > 1 else ""
         top.errorbar([r["t"][i] for i in pick], [r["data"][i] for i in pick],
                      yerr=None if r["sigma"] is None else [r["sigma"][i] for i in pick],
-                     fmt="o", ms=3, label=f"data{name}")
+                     fmt="o", ms=3, color=f"C{k}", label=f"data{name}")
         top.plot([r["t"][i] for i in pick], [r["fitted"][i] for i in pick], "-",
-                 label=f"fit{name}")
+                 color=f"C{k}", label=f"fit{name}")
     top.set_ylabel(r["observable"])
-    top.set_title(", ".join(f"{k} = {v:.4g}" for k, v in r["estimates"].items()), fontsize=9)
+    names = [f"{k} = {v:.4g}" for k, v in r["estimates"].items()]
+    top.set_title("\n".join(", ".join(names[i:i + 3]) for i in range(0, len(names), 3)),
+                  fontsize=8)
     top.legend()
     for k in sorted(set(curve)):
         pick = [i for i, c in enumerate(curve) if c == k]
-        bottom.plot([r["t"][i] for i in pick], [r["residuals"][i] for i in pick], "o", ms=3)
+        bottom.plot([r["t"][i] for i in pick], [r["residuals"][i] for i in pick], "o", ms=3,
+                    color=f"C{k}")
     bottom.axhline(0.0, color="k", lw=0.6)
     bottom.set_xlabel("t")
     bottom.set_ylabel("residual / σ" if r["sigma"] else "residual")
