@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from . import compat
@@ -239,7 +240,9 @@ class NewtonSolver:
     largest initial residual met so far (the size of the loads), or when an update is
     below ``utol`` times u (Newton converges quadratically, so the remaining error is of
     the order of its square; this is the test that ends an iteration whose residual sits
-    at the round-off floor of the stress, e.g. a hyperelastic law at tiny strains). No
+    at the round-off floor of the stress, e.g. a hyperelastic law at tiny strains), or
+    below 100 ε L per dof (L the mesh's extent: round-off of the node positions, which
+    ends the iteration under a tiny load, where utol times u lies below it). No
     convergence in ``max_iterations`` is a :class:`SolverError` naming the residuals. The
     Dirichlet conditions are homogeneous, so δu vanishes on them.
 
@@ -269,6 +272,13 @@ class NewtonSolver:
         self.du = self.A.createVecRight()
         self.ksp = lu_ksp(u.function_space.mesh.comm, self.A, prefix)
         self.scale = 0.0  # the largest initial residual met so far
+        # an update below 100 eps L per dof moves no node beyond the round-off of its
+        # position (L: the mesh's extent); under a tiny load it ends the iteration
+        x = u.function_space.mesh.geometry.x
+        extent = u.function_space.mesh.comm.allreduce(
+            float(np.abs(x).max(initial=0.0)), op=MPI.MAX)
+        n = compat.petsc_vec(u).getSize()
+        self.floor = 100.0 * np.finfo(float).eps * extent * n**0.5
         self.residuals: list[float] = []  # the residual norms of the last solve
 
     def mark_matrix_changed(self) -> None:
@@ -322,7 +332,8 @@ class NewtonSolver:
             self.assemble_matrix()
             self.back_substitute()
             full = self._backtrack(res)
-            if full and self.du.norm() <= self.utol * compat.petsc_vec(self.u).norm():
+            size = max(self.utol * compat.petsc_vec(self.u).norm(), self.floor)
+            if full and self.du.norm() <= size:
                 self.counters.newton_iterations += it + 1
                 return it + 1
         raise SolverError(f"Newton did not converge in {self.max_iterations} iterations "

@@ -493,3 +493,50 @@ def test_cylinder_squeezed_by_a_rigid_tube():
     force = -srr * 2 * math.pi * (W * lr) * (H * lz)
     assert sim.contact_force()[0] == pytest.approx(-force, rel=1e-8)
     assert sim.max_penetration() <= 1e-12 * W
+
+
+def _pole_and_axis_strains(scene_builder, loads):
+    """(finite − small) / small of the displacement at the pole and on the equator, for
+    each load, from ``scene_builder(load, kinematics)``."""
+    diffs, strains = [], []
+    pts = np.array([[0.0, 1.0], [1.0, 0.0]])
+    for s0 in loads:
+        u = {}
+        for kin in ("small-strain", FINITE):
+            sim = make_simulation(scene_builder(s0, kin))
+            sim.run()
+            u[kin] = sim.point_values(pts * scene_builder.radius)
+        ref = np.max(np.abs(u["small-strain"]))
+        diffs.append(np.max(np.abs(u[FINITE] - u["small-strain"])) / ref)
+        strains.append(ref / scene_builder.radius)
+    return np.array(diffs), np.array(strains)
+
+
+@pytest.mark.parametrize("scene", ["sphere", "stretcher"])
+def test_small_load_limit_of_the_sphere_and_the_stretcher(scene):
+    """The elastic sphere of Appendix 1 (σ0 cos²θ) and the optical stretcher (3pF with
+    its profiles, σ0 cos¹⁸θ, creep and recovery): finite minus small strain falls
+    linearly with the load over three decades, and is below 1e-6 relative where the
+    strain is of order 1e-6."""
+    if scene == "sphere":
+        def build(s0, kin):
+            return sphere_scene(SphereParams(n=2, sigma0=s0, h=0.5, h_surface=None,
+                                             degree=2, kinematics=kin))
+        build.radius = 1.0  # type: ignore[attr-defined]
+        loads = np.array([1e-6, 1e-5, 1e-4, 1e-3])
+    else:
+        from dolfinx_cell.scenes.stretcher import StretcherParams, stretcher_scene
+
+        def build(s0, kin):
+            p = StretcherParams(sigma0=s0, h=0.5, degree=1, t_load=0.5, t_end=1.0, dt=0.25,
+                                kinematics=kin)
+            return stretcher_scene(p)
+        build.radius = StretcherParams().radius  # type: ignore[attr-defined]
+        loads = np.array([7.5e-4, 7.5e-3, 7.5e-2, 7.5e-1])
+    diffs, strains = _pole_and_axis_strains(build, loads)
+    slope = np.polyfit(np.log(loads), np.log(diffs), 1)[0]
+    print(f"{scene}: slope {slope:.4f}, strains {strains}, relative differences {diffs}")
+    assert abs(slope - 1.0) < 0.05, (slope, diffs, strains)
+    # the relative difference is proportional to the strain (its first neglected term)
+    k = int(np.argmin(strains))
+    assert diffs[k] < 1e-6 * max(1.0, strains[k] / 1e-6), (diffs, strains)
