@@ -41,8 +41,8 @@ from mpi4py import MPI
 
 from dolfinx_cell import demo_support, runner
 from dolfinx_cell.analytic.creep import creep_compliance, fluid3_as_prony
+from dolfinx_cell.constitutive.materials import elastic, fluid3
 from dolfinx_cell.io import save_figure, write_json
-from dolfinx_cell.materials import elastic, fluid3
 from dolfinx_cell.scene import TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, BlockStrains, block_scene, exact_strain
 from dolfinx_cell.scenes.pipette import PipetteObserver, PipetteParams, pipette_scene

@@ -25,8 +25,8 @@ from pathlib import Path
 from mpi4py import MPI
 
 from dolfinx_cell import demo_support
-from dolfinx_cell.factory import make_simulation
-from dolfinx_cell.materials import sls
+from dolfinx_cell.constitutive.materials import sls
+from dolfinx_cell.discrete.factory import make_simulation
 from dolfinx_cell.scenes.block import BlockParams, block_scene
 from dolfinx_cell.scenes.pipette import PipetteParams, run_pipette
 

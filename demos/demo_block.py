@@ -48,7 +48,7 @@
 # the axisymmetric weak form of `demo_sphere.py` with ε_θθ = u_r / r. Its matrix depends
 # on Δt only, so a run with a fixed step factorizes once. (A parallel dashpot adds η∞/Δt
 # to E_eff and uses a second-order backward difference for ε̇; see
-# `dolfinx_cell/history.py`.)
+# `dolfinx_cell/constitutive/history.py`.)
 #
 # ## Why the block is a 1D test
 #
@@ -66,10 +66,10 @@ import numpy as np
 from dolfinx import fem
 from mpi4py import MPI
 
+from dolfinx_cell.constitutive.kinematics import elastic_stress
 from dolfinx_cell.demo_support import out_dir, quick, say
-from dolfinx_cell.factory import make_simulation
+from dolfinx_cell.discrete.factory import make_simulation
 from dolfinx_cell.io import save_figure, write_csv
-from dolfinx_cell.kinematics import elastic_stress
 from dolfinx_cell.scenes.block import MODELS, BlockParams, block_scene, load_history, run_block
 
 comm = MPI.COMM_WORLD
@@ -225,7 +225,7 @@ if comm.rank == 0:
 # each move t → t + 2h is solved as two steps of h and, from the same state, as one
 # step of 2h; their difference estimates the error of the kept pair, and a PI
 # controller chooses the next h from the ladder dt·2^{k/2} (see
-# `dolfinx_cell/stepping.py`). The steps are short right after each load jump, where
+# `dolfinx_cell/discrete/stepping.py`). The steps are short right after each load jump, where
 # the dashpot's retardation is resolved, and long where the response is smooth. The
 # check: the global error against the closed form stays within 3 rtol.
 

@@ -19,8 +19,8 @@ from dataclasses import replace
 from mpi4py import MPI
 
 from dolfinx_cell.demo_support import out_dir, quick, say
-from dolfinx_cell.observables import AxisStrains
-from dolfinx_cell.problem import Simulation
+from dolfinx_cell.discrete.observables import AxisStrains
+from dolfinx_cell.discrete.problem import Simulation
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
 from dolfinx_cell.scenes.stretcher_study import plot_curves, summary
 

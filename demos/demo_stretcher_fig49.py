@@ -8,7 +8,7 @@
 # region.
 #
 # The spring stress is s = (1 + η2/η1)·h, h being the Maxwell-branch stress of the parallel
-# form in which the engine integrates the 3pF (derived in `dolfinx_cell/observables.py`);
+# form in which the engine integrates the 3pF (derived in `dolfinx_cell/discrete/observables.py`);
 # its maximum is taken over all quadrature points and reported as (ρ, θ), θ from the laser
 # axis.
 #

@@ -1,7 +1,8 @@
 """dolfinx_cell: axisymmetric viscoelastic finite-element models of single-cell mechanics.
 
 The package is import-light: importing it loads no dolfinx. Use the modules directly:
-``dolfinx_cell.problem.Simulation``, ``dolfinx_cell.materials``, ``dolfinx_cell.scenes.*``,
+``dolfinx_cell.discrete.problem.Simulation``, ``dolfinx_cell.constitutive.materials``,
+``dolfinx_cell.scenes.*``,
 or the command line ``python -m dolfinx_cell``.
 """
 

@@ -2,14 +2,14 @@
 
 Each scene lives in a module ``dolfinx_cell/scenes/<scene>.py`` that provides ``Params``
 (its frozen parameter dataclass), ``run(params, out) -> dict``, ``REPORT`` (the key
-results for a person, see :mod:`dolfinx_cell.report`) and, where needed, ``SERIES`` (the
+results for a person, see :mod:`dolfinx_cell.io.report`) and, where needed, ``SERIES`` (the
 time-series entries of its result) and ``FLAGS`` (field -> option, where an option is
 not ``--field-name``). The module is imported only when its scene is asked for. The
 scene's options are generated from ``Params`` (:mod:`dolfinx_cell.params`): a new
 parameter is one dataclass field. Adding a scene is one line in :data:`SCENES`.
 
 Options every scene gets: ``--out DIR`` (write the run's files there, see
-:mod:`dolfinx_cell.runfiles`), ``--json`` (the summary as one JSON object on stdout;
+:mod:`dolfinx_cell.io.runfiles`), ``--json`` (the summary as one JSON object on stdout;
 time series only with ``--series``), ``--progress`` and ``--verbose`` (compiler output
 and library logging, otherwise kept at warning level). Negative numbers work with or
 without ``=`` (``--sigma0 -1``, ``--sigma0=-1``).
@@ -227,11 +227,10 @@ def run_fit(argv: Sequence[str]) -> dict:
     Raises:
         UsageError, ValueError: bad input (nothing has been solved).
     """
-    from . import report
     from .fitting import fit, read_csv
     from .fitting.batch import fit_batch
     from .fitting.output import finite, write_batch, write_fit
-    from .io import check_writable
+    from .io import check_writable, report
 
     fittable = FITTABLE
     if not argv or argv[0] in ("-h", "--help"):
@@ -292,7 +291,7 @@ def run(argv: Sequence[str]) -> dict:
     Raises:
         UsageError, ValueError: bad input (nothing has been solved).
     """
-    from . import report
+    from .io import report
 
     if not argv:
         raise UsageError(f"a scene is required; one of: {', '.join(SCENES)} (see --help)")

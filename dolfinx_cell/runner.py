@@ -1,7 +1,7 @@
 """The one time loop every scene uses: observe, record, write, report progress.
 
 :func:`run` builds the simulation of a :class:`~dolfinx_cell.scene.Scene` (through
-:func:`~dolfinx_cell.factory.make_simulation`), marches it and, after the initial state
+:func:`~dolfinx_cell.discrete.factory.make_simulation`), marches it and, after the initial state
 and after every step, asks each observer for a row of numbers. It owns what surrounds
 the numerics, so that no scene writes its own loop:
 
@@ -12,9 +12,9 @@ the numerics, so that no scene writes its own loop:
   counters and the ``stopped`` reason), written atomically at the end, and also after a
   failure, an interrupt or a validity stop, so that a crash keeps what was computed;
   which names a run's files get, and how an earlier run's files are settled, is the rule
-  of :mod:`dolfinx_cell.runfiles`;
+  of :mod:`dolfinx_cell.io.runfiles`;
 * SIGINT/SIGTERM end the run between two steps on every rank
-  (:mod:`dolfinx_cell.interrupts`), with the files as after a failure;
+  (:mod:`dolfinx_cell.io.interrupts`), with the files as after a failure;
 * every observed number is checked to be finite (a non-finite one is a
   :class:`~dolfinx_cell.errors.SolverError` naming it and the time);
 * progress on stderr (rank 0) with ``Outputs.progress`` or ``DOLFINX_CELL_PROGRESS=1``.
@@ -43,7 +43,7 @@ from mpi4py import MPI
 
 from . import PROGRESS_ENV
 from .errors import Interrupted, SolverError, ValidityStop
-from .interrupts import DeferredSignals
+from .io.interrupts import DeferredSignals
 
 __all__ = ["Observer", "Record", "rerun", "reusable_body", "run"]
 
@@ -150,8 +150,8 @@ def run(
         ``stopped`` set. A :class:`ValidityStop` is not raised: the record says it.
     """
     from . import io
-    from .factory import simulation_class
-    from .runfiles import RunFiles
+    from .discrete.factory import simulation_class
+    from .io.runfiles import RunFiles
 
     cls = simulation_class(scene) if simulation is None else None  # refuses before files
     files = None

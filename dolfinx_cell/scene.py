@@ -17,10 +17,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from .fields import TimeFunction
-from .kinematics import KINEMATICS
-from .loads import NormalTraction, Symmetry
-from .materials import GeneralizedMaxwell
+from .constitutive.fields import TimeFunction
+from .constitutive.kinematics import KINEMATICS
+from .constitutive.materials import GeneralizedMaxwell
+from .discrete.loads import NormalTraction, Symmetry
 from .meshes import MeshSpec
 
 __all__ = ["MAX_STEPS", "ContactSettings", "Discretization", "Geometry", "Outputs", "Scene",
@@ -100,10 +100,10 @@ class TimeGrid:
     first: lengths L r^k (r − 1)/(r^N − 1), k = 0 … N−1 (L/N each for r = 1). Every
     distinct step length is a new step matrix, so a graded jump costs about N extra
     factorizations. Keep r ≤ 2.4 with a dashpot: beyond it the variable-step BDF2 rate
-    restarts (first order) on every sub-step (see :mod:`dolfinx_cell.history`).
+    restarts (first order) on every sub-step (see :mod:`dolfinx_cell.constitutive.history`).
 
     **Adaptive** (``rtol`` set): the step length is chosen by an error controller
-    (:mod:`dolfinx_cell.stepping`) so that each step's estimated error in the displacement
+    (:mod:`dolfinx_cell.discrete.stepping`) so that each step's estimated error in the displacement
     stays below ``atol + rtol·max|u|``; ``dt`` is then the first step, at t = 0 and after
     every jump, and the base of the ladder of step lengths dt·2^{k/2}.
 

@@ -1,4 +1,4 @@
-"""Error-controlled time stepping (dolfinx_cell.stepping) against closed-form creep.
+"""Error-controlled time stepping (dolfinx_cell.discrete.stepping) against closed-form creep.
 
 The block's stress is uniaxial and exact in P1, so its error is purely temporal; the
 global error is max_t |ε_h − ε| / max_t |ε| over the visited instants. The controller
@@ -21,12 +21,12 @@ from mpi4py import MPI
 
 from dolfinx_cell import runner
 from dolfinx_cell.analytic.creep import PronyParameters, creep_compliance
+from dolfinx_cell.constitutive.fields import PiecewiseLinear
+from dolfinx_cell.discrete.loads import NormalTraction
+from dolfinx_cell.discrete.stepping import Controller
 from dolfinx_cell.errors import SolverError
-from dolfinx_cell.fields import PiecewiseLinear
-from dolfinx_cell.loads import NormalTraction
 from dolfinx_cell.scene import TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, BlockStrains, block_scene, summarize
-from dolfinx_cell.stepping import Controller
 
 ROOT = Path(__file__).resolve().parents[1]
 GLOBAL_FACTOR = 3.0  # the documented bound: global error ≤ 3 rtol
@@ -157,7 +157,7 @@ def test_hard_load_histories(case):
 def test_a_failed_solve_halves_the_step(monkeypatch):
     """A step that fails (as Newton or contact may) when longer than 1 is retried shorter,
     and the run reaches its end; a step below dt_min fails loudly."""
-    from dolfinx_cell.problem import Simulation
+    from dolfinx_cell.discrete.problem import Simulation
 
     step = Simulation.step
 

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from dolfinx_cell.factory import make_simulation
-from dolfinx_cell.fields import PiecewiseLinear
-from dolfinx_cell.obstacles import Moving, Plane
+from dolfinx_cell.constitutive.fields import PiecewiseLinear
+from dolfinx_cell.discrete.factory import make_simulation
+from dolfinx_cell.discrete.obstacles import Moving, Plane
 from dolfinx_cell.scenes import compression
 from dolfinx_cell.scenes.compression import CompressionParams, compression_scene
 
@@ -39,7 +39,7 @@ def test_moving_wall_gap_and_breakpoints():
                       (1.0, 0.0))  # a tube wall r = 0 moving out by d: gap grows by d
     assert sideways.shift(1.0) == -1.0
     with pytest.raises(ValueError, match="moves continuously"):
-        from dolfinx_cell.fields import step
+        from dolfinx_cell.constitutive.fields import step
         Moving(Plane((0.0, 0.0), (0.0, 1.0)), step(1.0), (0.0, 1.0))
 
 
@@ -182,7 +182,7 @@ def test_nearly_incompressible_cell_at_half_compression(nu):
 def test_a_step_that_inverts_is_cut_not_accepted(monkeypatch):
     """If a converged contact-Newton state inverts an element, the step is cut (halved)
     and retried, never accepted: here the first check reports an inversion once."""
-    from dolfinx_cell.finite_contact import FiniteContactSimulation
+    from dolfinx_cell.discrete.finite_contact import FiniteContactSimulation
 
     calls = {"n": 0}
     real = FiniteContactSimulation.admissible

@@ -13,10 +13,10 @@ import pytest
 from mpi4py import MPI
 
 from dolfinx_cell import meshes
-from dolfinx_cell.factory import make_simulation
-from dolfinx_cell.loads import NormalTraction, Symmetry
-from dolfinx_cell.materials import elastic
-from dolfinx_cell.obstacles import Cone, Plane
+from dolfinx_cell.constitutive.materials import elastic
+from dolfinx_cell.discrete.factory import make_simulation
+from dolfinx_cell.discrete.loads import NormalTraction, Symmetry
+from dolfinx_cell.discrete.obstacles import Cone, Plane
 from dolfinx_cell.scene import ContactSettings, Discretization, Geometry, Scene
 
 BETA = math.radians(25.0)
@@ -183,7 +183,7 @@ def test_parallel_matches_serial():
 
 def test_chatter_is_detected():
     """A set that comes back is a cycle: reported at once, naming both iterations."""
-    from dolfinx_cell.contact import ChatterWatch, ContactError
+    from dolfinx_cell.discrete.contact import ChatterWatch, ContactError
 
     w = ChatterWatch()
     for it, sig in enumerate([11, 12, 13], start=1):

@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_cell.fields import Constant, Scaled, ramp
-from dolfinx_cell.materials import Branch, GeneralizedMaxwell, kelvin_voigt, sls
-from dolfinx_cell.problem import Simulation
+from dolfinx_cell.constitutive.fields import Constant, Scaled, ramp
+from dolfinx_cell.constitutive.materials import Branch, GeneralizedMaxwell, kelvin_voigt, sls
+from dolfinx_cell.discrete.problem import Simulation
 from dolfinx_cell.scenes.block import BlockParams, block_scene, run_block
 from dolfinx_cell.scenes.sphere import SphereParams, sphere_scene
 

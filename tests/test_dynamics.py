@@ -7,10 +7,10 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from dolfinx_cell.dynamics import NewmarkSimulation
-from dolfinx_cell.factory import make_simulation
-from dolfinx_cell.kinematics import elastic_stress
-from dolfinx_cell.materials import elastic
+from dolfinx_cell.constitutive.kinematics import elastic_stress
+from dolfinx_cell.constitutive.materials import elastic
+from dolfinx_cell.discrete.dynamics import NewmarkSimulation
+from dolfinx_cell.discrete.factory import make_simulation
 from dolfinx_cell.scenes.block import BlockParams, block_scene, run_block
 
 

@@ -16,8 +16,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from dolfinx_cell.factory import make_simulation
-from dolfinx_cell.materials import elastic, kelvin_voigt, sls
+from dolfinx_cell.constitutive.materials import elastic, kelvin_voigt, sls
+from dolfinx_cell.discrete.factory import make_simulation
 from dolfinx_cell.scene import Discretization
 from dolfinx_cell.scenes.block import BlockParams, block_scene
 from dolfinx_cell.scenes.sphere import SphereParams, sphere_scene
@@ -186,8 +186,8 @@ def test_finite_strain_block_mpi_matches_serial(tmp_path):
 
 def _hertz_force(delta: float, kinematics: str) -> tuple[float, float]:
     from dolfinx_cell import meshes
-    from dolfinx_cell.loads import Symmetry
-    from dolfinx_cell.obstacles import Plane
+    from dolfinx_cell.discrete.loads import Symmetry
+    from dolfinx_cell.discrete.obstacles import Plane
     from dolfinx_cell.scene import ContactSettings, Geometry, Scene
 
     spec = meshes.MeshSpec(h=0.2, h_surface=0.01, refine_width=0.3, order=1)
@@ -383,8 +383,8 @@ def test_energy_balance_of_a_load_unload_cycle_at_half_strain():
     """SLS to 50 % strain under a ramped follower load, held, ramped off and recovered:
     the work of the load equals the dissipated energy (nothing is stored once the cell
     has recovered), and the discrete work converges to the scalar model's at O(Δt²)."""
-    from dolfinx_cell.fields import PiecewiseLinear
-    from dolfinx_cell.loads import NormalTraction
+    from dolfinx_cell.constitutive.fields import PiecewiseLinear
+    from dolfinx_cell.discrete.loads import NormalTraction
     from dolfinx_cell.scene import TimeGrid
 
     E0, E1, eta1, nu, s0 = 0.1, 0.2, 2.0, 0.3, 0.07
@@ -469,8 +469,8 @@ def test_cylinder_squeezed_by_a_rigid_tube():
     moving wall), top free: the state is homogeneous, λr = λθ = 0.7 and λz from σzz = 0
     (a scalar equation of the neo-Hookean law); the tube's force is −σrr times the current
     wall area 2π r h. Multipliers at finite strain, P1 (exact for a homogeneous state)."""
-    from dolfinx_cell.fields import PiecewiseLinear
-    from dolfinx_cell.obstacles import Moving, Plane
+    from dolfinx_cell.constitutive.fields import PiecewiseLinear
+    from dolfinx_cell.discrete.obstacles import Moving, Plane
     from dolfinx_cell.scene import ContactSettings, TimeGrid
 
     nu, E, squeeze = 0.3, 1.0, 0.3

@@ -21,10 +21,16 @@ from mpi4py import MPI
 from scipy.integrate import quad, solve_ivp
 
 from dolfinx_cell.analytic.creep import fluid3_creep, sls_creep
-from dolfinx_cell.fields import Constant, RadialProfile, Scaled, ramp
-from dolfinx_cell.loads import NormalTraction, Symmetry, cos_power_profile
-from dolfinx_cell.materials import Branch, GeneralizedMaxwell, prony, sls, thesis_emulation
-from dolfinx_cell.problem import Simulation
+from dolfinx_cell.constitutive.fields import Constant, RadialProfile, Scaled, ramp
+from dolfinx_cell.constitutive.materials import (
+    Branch,
+    GeneralizedMaxwell,
+    prony,
+    sls,
+    thesis_emulation,
+)
+from dolfinx_cell.discrete.loads import NormalTraction, Symmetry, cos_power_profile
+from dolfinx_cell.discrete.problem import Simulation
 from dolfinx_cell.scene import Discretization, Geometry, Scene, TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, run_block
 

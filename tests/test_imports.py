@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -93,3 +94,14 @@ def test_no_generic_top_level_module(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["True", "dolfinx_cell.meshes"]
+
+
+def test_every_subpackage_is_installed():
+    """pyproject's explicit package list names every folder of the package (a folder left
+    out would be missing from a non-editable install)."""
+    text = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    listed = set(re.findall(r'"(dolfinx_cell(?:\.\w+)*)"', text.split("[tool.setuptools]")[1]
+                            .split("[tool.setuptools.package-dir]")[0]))
+    folders = {".".join(p.parent.relative_to(ROOT).parts) for p in PKG.rglob("__init__.py")}
+    assert folders <= listed, sorted(folders - listed)
+    assert "dolfinx_cell.meshes" in listed

@@ -13,8 +13,8 @@ from dolfinx.io import XDMFFile
 from mpi4py import MPI
 
 from dolfinx_cell import compat
+from dolfinx_cell.discrete.problem import Simulation
 from dolfinx_cell.io import XDMFWriter, check_writable, write_csv, write_json
-from dolfinx_cell.problem import Simulation
 from dolfinx_cell.scenes.sphere import SphereParams, sphere_scene
 
 

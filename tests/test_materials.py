@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from dolfinx_cell.analytic.creep import fluid3_creep, kv_creep, prony_creep, sls_creep
-from dolfinx_cell.fields import RadialProfile, Regionwise
-from dolfinx_cell.materials import (
+from dolfinx_cell.constitutive.fields import RadialProfile, Regionwise
+from dolfinx_cell.constitutive.materials import (
     GeneralizedMaxwell,
     burgers,
     elastic,
@@ -19,7 +19,7 @@ from dolfinx_cell.materials import (
     sls,
     thesis_emulation,
 )
-from dolfinx_cell.series import ConditioningWarning, in_series, operational_modulus
+from dolfinx_cell.constitutive.series import ConditioningWarning, in_series, operational_modulus
 
 NU = 0.3
 T = np.linspace(0.0, 40.0, 81)

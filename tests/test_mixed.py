@@ -6,11 +6,11 @@ import pytest
 from mpi4py import MPI
 
 from dolfinx_cell import meshes
-from dolfinx_cell.factory import make_simulation
-from dolfinx_cell.materials import sls
-from dolfinx_cell.mixed import MixedSimulation
-from dolfinx_cell.observables import AxisStrains
-from dolfinx_cell.problem import Simulation
+from dolfinx_cell.constitutive.materials import sls
+from dolfinx_cell.discrete.factory import make_simulation
+from dolfinx_cell.discrete.mixed import MixedSimulation
+from dolfinx_cell.discrete.observables import AxisStrains
+from dolfinx_cell.discrete.problem import Simulation
 from dolfinx_cell.scene import Discretization, TimeGrid
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
 

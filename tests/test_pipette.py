@@ -13,8 +13,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dolfinx_cell.contact import ContactError
-from dolfinx_cell.factory import make_simulation
+from dolfinx_cell.discrete.contact import ContactError
+from dolfinx_cell.discrete.factory import make_simulation
 from dolfinx_cell.scenes.pipette import (
     DYN_PER_CM2,
     Deformation,

@@ -15,8 +15,8 @@ from mpi4py import MPI
 
 from dolfinx_cell import compat, meshes
 from dolfinx_cell.analytic.sphere import sphere_solution
-from dolfinx_cell.observables import AxisStrains
-from dolfinx_cell.problem import Simulation
+from dolfinx_cell.discrete.observables import AxisStrains
+from dolfinx_cell.discrete.problem import Simulation
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
 
 

@@ -24,7 +24,7 @@ import pytest
 
 from dolfinx_cell.analytic import fluid3_creep, sphere_solution
 from dolfinx_cell.cli import parse_params
-from dolfinx_cell.materials import elastic
+from dolfinx_cell.constitutive.materials import elastic
 from dolfinx_cell.scenes.stretcher import (
     PARAMETER_SETS,
     StretcherParams,

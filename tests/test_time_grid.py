@@ -1,7 +1,7 @@
 """The time grid: breakpoints, jump pairs and the graded steps after jumps.
 
 Why grading: a Kelvin–Voigt body ε' = (σ − Eε)/η loaded from rest by a jump restarts
-its dashpot rate with the backward difference (L-stable, see dolfinx_cell.history).
+its dashpot rate with the backward difference (L-stable, see dolfinx_cell.constitutive.history).
 The first step of length h = x τ (τ = η/E) then gives ε_1 = (σ/E) x/(1 + x) instead of
 (σ/E)(1 − e^{−x}), an error, relative to σ/E, of
 
@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 
-from dolfinx_cell.fields import PiecewiseLinear, step
+from dolfinx_cell.constitutive.fields import PiecewiseLinear, step
 from dolfinx_cell.scene import TimeGrid
 from dolfinx_cell.scenes.block import BlockParams, run_block
 

@@ -3,7 +3,7 @@
 One step solves R(u^{n+1}; u^n, u^{n−1}, u^{n−2}, ĥ^n, c) = 0, linear in u^{n+1} with the
 step matrix A, where ĥ^n = Σ_j e^{−x_j} h_j^n is the branches' known stress and c the
 step's scalar coefficients (E_eff, E_rate, E_older, E_oldest; see
-:mod:`dolfinx_cell.history`). For a parameter p its derivative is
+:mod:`dolfinx_cell.constitutive.history`). For a parameter p its derivative is
 
     A δu^{n+1} = −[∂R/∂c δc + ∂R/∂u^n δu^n + ∂R/∂u^{n−1} δu^{n−1} + ∂R/∂u^{n−2} δu^{n−2}
                    + ∂R/∂ĥ δĥ],
@@ -20,7 +20,7 @@ coefficients), differentiated by central differences of those pointwise formulas
 step 1e-6 in ln p: no solve, and an error of O(1e-12) relative.
 
 Applies to constant or remodeling materials of a quasistatic small-strain scene without
-contact (the :class:`~dolfinx_cell.problem.Simulation` class itself), for parameters
+contact (the :class:`~dolfinx_cell.discrete.problem.Simulation` class itself), for parameters
 that change only the material, and to observables linear in the displacement.
 """
 
@@ -38,7 +38,7 @@ from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
 from .. import compat
-from ..history import MaxwellHistory
+from ..constitutive.history import MaxwellHistory
 
 __all__ = ["COEFFICIENT_STEP", "TangentObserver", "supports_tangent"]
 
@@ -47,7 +47,7 @@ COEFFICIENT_STEP = 1e-6  # central-difference step in ln p of the pointwise coef
 
 def supports_tangent(sim: Any) -> bool:
     """Whether a simulation's step is the linear one this module differentiates."""
-    from ..problem import Simulation
+    from ..discrete.problem import Simulation
 
     return type(sim) is Simulation and sim.kin.linear
 

@@ -22,7 +22,7 @@ O(1/Δt) there, and the error of those laws is then first order in Δt (≈ 1 % 
 for the defaults); the SLS stays second order. Use ``l_step = 0`` for convergence studies.
 
 Time steps: adaptive by default (``dt`` none), at the tolerance ``rtol`` on the
-displacement (:mod:`dolfinx_cell.stepping`); a fixed ``dt`` (the thesis's 0.5 for
+displacement (:mod:`dolfinx_cell.discrete.stepping`); a fixed ``dt`` (the thesis's 0.5 for
 Table 3.1) gives uniform steps, needed for the load step and for graded steps.
 """
 
@@ -44,10 +44,10 @@ from ..analytic.creep import (
     prony_creep,
     sls_creep,
 )
-from ..fields import TimeFunction, as_field, load_step, step
-from ..kinematics import KINEMATICS, kinematics_reason
-from ..loads import NormalTraction, Symmetry
-from ..materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
+from ..constitutive.fields import TimeFunction, as_field, load_step, step
+from ..constitutive.kinematics import KINEMATICS, kinematics_reason
+from ..constitutive.materials import GeneralizedMaxwell, burgers, fluid3, kelvin_voigt, prony, sls
+from ..discrete.loads import NormalTraction, Symmetry
 from ..meshes import MeshSpec
 from ..params import choice
 from ..runner import Record

@@ -26,12 +26,12 @@ from typing import Any
 from mpi4py import MPI
 
 from .. import runner
-from ..fields import PiecewiseLinear
-from ..kinematics import KINEMATICS, kinematics_reason
-from ..loads import Symmetry
-from ..materials import GeneralizedMaxwell, elastic, kelvin_voigt, sls
+from ..constitutive.fields import PiecewiseLinear
+from ..constitutive.kinematics import KINEMATICS, kinematics_reason
+from ..constitutive.materials import GeneralizedMaxwell, elastic, kelvin_voigt, sls
+from ..discrete.loads import Symmetry
+from ..discrete.obstacles import Moving, Plane
 from ..meshes import MeshSpec
-from ..obstacles import Moving, Plane
 from ..params import choice
 from ..runner import Record
 from ..scene import (

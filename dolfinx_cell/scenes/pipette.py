@@ -16,7 +16,7 @@ Observables (Fig. 5.5): *displacement*, the trailing edge's (0, −R) axial trav
 the peak contact pressure. Small-strain kinematics: see docs/pipette.md for what that
 means at the large strains of this experiment.
 
-Validity (:mod:`dolfinx_cell.deformation`): at every output time the largest principal
+Validity (:mod:`dolfinx_cell.discrete.deformation`): at every output time the largest principal
 strain magnitude (``max_strain``) is compared with ``strain_limit`` (default 0.1, ~5 %
 from Green–Lagrange); ``small_strain_valid`` turns false from the first time it is
 exceeded. An inverted cell (D ≤ 0 or det(I + ∇u) ≤ 0 at a quadrature point) or a leading
@@ -34,14 +34,14 @@ import numpy as np
 from mpi4py import MPI
 
 from .. import runner
-from ..deformation import Deformation, StrainWatch, inversion
+from ..constitutive.fields import Constant, Scaled, TimeFunction, ramp
+from ..constitutive.kinematics import KINEMATICS, kinematics_reason
+from ..constitutive.materials import Branch, GeneralizedMaxwell, kelvin_voigt
+from ..discrete.deformation import Deformation, StrainWatch, inversion
+from ..discrete.loads import NormalTraction, Symmetry
+from ..discrete.obstacles import Cone
 from ..errors import ValidityStop
-from ..fields import Constant, Scaled, TimeFunction, ramp
-from ..kinematics import KINEMATICS, kinematics_reason
-from ..loads import NormalTraction, Symmetry
-from ..materials import Branch, GeneralizedMaxwell, kelvin_voigt
 from ..meshes import MeshSpec
-from ..obstacles import Cone
 from ..params import choice
 from ..runner import Record
 from ..scene import (

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .. import compat
-from ..obstacles import Cone
+from ..discrete.obstacles import Cone
 
 __all__ = ["ShapeAlbum", "deformed_triangles", "plot_shapes"]
 
@@ -30,7 +30,7 @@ def deformed_triangles(sim: Any, cell_values: np.ndarray
     shape is kept to second order).
 
     Args:
-        sim: a :class:`~dolfinx_cell.problem.Simulation` (uses ``V``, ``u``, ``comm``).
+        sim: a :class:`~dolfinx_cell.discrete.problem.Simulation` (uses ``V``, ``u``, ``comm``).
         cell_values: one value per owned cell.
     """
     n = len(cell_values)

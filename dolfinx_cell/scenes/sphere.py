@@ -16,11 +16,11 @@ from mpi4py import MPI
 
 from .. import compat, runner
 from ..analytic.sphere import sphere_solution
-from ..kinematics import KINEMATICS, kinematics_reason, von_mises
-from ..loads import NormalTraction, Symmetry, cos_power_profile
-from ..materials import elastic
+from ..constitutive.kinematics import KINEMATICS, kinematics_reason, von_mises
+from ..constitutive.materials import elastic
+from ..discrete.loads import NormalTraction, Symmetry, cos_power_profile
+from ..discrete.observables import AxisStrains
 from ..meshes import MeshSpec
-from ..observables import AxisStrains
 from ..params import choice
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene

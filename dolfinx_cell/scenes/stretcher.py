@@ -7,7 +7,8 @@ equatorial symmetry plane: a quarter disk in (r, z) with ``axis`` (u_r = 0) and
 element edges.
 
 Every point is a three-parameter fluid (k, η1, η2; ν = 0.49) whose parameters follow
-the cortex-to-cytoplasm profile of eq. 80–83 (:class:`~dolfinx_cell.fields.RadialProfile`,
+the cortex-to-cytoplasm profile of eq. 80–83
+(:class:`~dolfinx_cell.constitutive.fields.RadialProfile`,
 forms exp | linear | log, steepness α). Parameter sets: Table 4.2 (separate fits to the
 0.2 s and 2.5 s loadings) and Table 4.3 (remodeling: η1 ramps linearly ×20 between τ1 and
 τ1 + τ2, eq. 85, τ1 = τ2 = 0.2 s). The load is σ0 cosⁿθ normal to the surface, on from
@@ -33,12 +34,12 @@ import numpy as np
 from mpi4py import MPI
 
 from .. import runner
-from ..fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, step
-from ..kinematics import kinematics_reason
-from ..loads import NormalTraction, Symmetry, cos_power_profile
-from ..materials import GeneralizedMaxwell, fluid3
+from ..constitutive.fields import Field, RadialProfile, Regionwise, Scaled, delayed_ramp, step
+from ..constitutive.kinematics import kinematics_reason
+from ..constitutive.materials import GeneralizedMaxwell, fluid3
+from ..discrete.loads import NormalTraction, Symmetry, cos_power_profile
+from ..discrete.observables import AxisStrains, SpringVonMises
 from ..meshes import MeshSpec
-from ..observables import AxisStrains, SpringVonMises
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
 from .stretcher_params import FORMS, PARAMETER_SETS, REMODEL_FIELDS, StretcherParams

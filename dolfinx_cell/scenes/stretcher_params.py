@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from ..kinematics import KINEMATICS
+from ..constitutive.kinematics import KINEMATICS
 from ..params import choice
 from ..validation import (
     DEGREE_MAX,

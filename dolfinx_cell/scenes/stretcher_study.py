@@ -97,7 +97,7 @@ def plot_profiles(fig: Any, p: StretcherParams, key: str, idx: int, label: str, 
     of ``key`` ("alpha" or "profile"), the other profile settings taken from ``p``."""
     import numpy as np
 
-    from ..fields import RadialProfile
+    from ..constitutive.fields import RadialProfile
     from .stretcher import PARAMETER_SETS
 
     ax = fig.add_subplot(1, 3, panel)

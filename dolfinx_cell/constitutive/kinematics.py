@@ -144,7 +144,8 @@ class AxisymmetricFiniteStrain(AxisymmetricSmallStrain):
 
     Integrals are over the reference configuration with the weight 2πR. The strain is
     Green–Lagrange, E = ½(FᵀF − I); the stress is the second Piola–Kirchhoff S of the
-    hyperelastic base law per unit modulus (:mod:`dolfinx_cell.hyperelastic`), so a part
+    hyperelastic base law per unit modulus (:mod:`dolfinx_cell.constitutive.hyperelastic`), so a
+    part
     of modulus E carries E·S₁(C); the virtual work is ∫ S : δE 2πR dX with
     δE = ½(δFᵀF + FᵀδF). Every Maxwell branch's internal variable is a PK2 stress
     (rr, zz, θθ, rz), updated by the same recursion with S₁ in place of D(1, ν) ε. As
@@ -191,7 +192,7 @@ class AxisymmetricFiniteStrain(AxisymmetricSmallStrain):
 
 class AxisymmetricUpdatedMesh(AxisymmetricSmallStrain):
     """The thesis's pseudo-updated-Lagrangian scheme: small-strain increments on the mesh
-    moved by every step (:mod:`dolfinx_cell.updated`); an emulation, not a model."""
+    moved by every step (:mod:`dolfinx_cell.discrete.updated`); an emulation, not a model."""
 
     name = "updated"
 

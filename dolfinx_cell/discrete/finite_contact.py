@@ -1,24 +1,24 @@
 """Frictionless contact at finite strain: the multipliers' active set inside Newton.
 
-For the straight walls of :mod:`dolfinx_cell.obstacles` the gap g = n · (X + u − p) is
+For the straight walls of :mod:`dolfinx_cell.discrete.obstacles` the gap g = n · (X + u − p) is
 affine in u at any strain, so the constraint of an active node, n_i · u_i = −g_i(X_i), is
 exact in the current configuration. Each Newton iteration linearizes the finite-strain
-residual R at u_k (:mod:`dolfinx_cell.nonlinear`), J_k (u − u_k) = −R(u_k), i.e.
+residual R at u_k (:mod:`dolfinx_cell.discrete.nonlinear`), J_k (u − u_k) = −R(u_k), i.e.
 
     J_k u = J_k u_k − R(u_k),
 
 and solves it with the active-set method and the node-wise rotation of
-:class:`~dolfinx_cell.contact.ContactSimulation` (semi-smooth Newton: the set may change
+:class:`~dolfinx_cell.discrete.contact.ContactSimulation` (semi-smooth Newton: the set may change
 in every iteration). The multipliers are the nodal residuals J_k u − (J_k u_k − R),
 which at convergence are the contact forces R(u) on the active nodes. Converged when
 the update is below ``UTOL`` = 1e-8 times u (the error left is of its square) and the
 active set no longer changes; the residual itself does not vanish on the contact nodes
 (it is the walls' reaction). A Newton iteration that does not converge is a
-:class:`~dolfinx_cell.contact.ContactError`, so the step is halved as for the
+:class:`~dolfinx_cell.discrete.contact.ContactError`, so the step is halved as for the
 small-strain contact.
 
 :class:`FinitePenaltySimulation` adds the penalty term to the finite-strain residual and
-solves both by the penalty's semi-smooth Newton (:mod:`dolfinx_cell.penalty`).
+solves both by the penalty's semi-smooth Newton (:mod:`dolfinx_cell.discrete.penalty`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from . import compat
+from .. import compat
 from .contact import ContactError, ContactSimulation
 from .nonlinear import NonlinearSimulation
 from .penalty import PenaltySimulation

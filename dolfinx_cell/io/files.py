@@ -32,8 +32,8 @@ import numpy as np
 from dolfinx import fem
 from mpi4py import MPI
 
-from . import compat
-from .kinematics import von_mises
+from .. import compat
+from ..constitutive.kinematics import von_mises
 
 __all__ = [
     "XDMFWriter", "check_writable", "geometry_degree", "save_figure", "to_json", "write_csv",

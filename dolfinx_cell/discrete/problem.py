@@ -4,14 +4,14 @@ One step from t_n to t_{n+1} = t_n + Δt solves, for the displacement u^{n+1},
 
     ∫ ε(v) : σ^{n+1} 2πr dx = ∫ t^{n+1} · v 2πr ds,
 
-with the generalized-Maxwell stress (see :mod:`dolfinx_cell.history`)
+with the generalized-Maxwell stress (see :mod:`dolfinx_cell.constitutive.history`)
 
     σ^{n+1} = D(E_eff) ε^{n+1} + Σ_j e^{-Δt/τ_j} h_j^n − D(E_rate) ε^n,
     E_eff  = µ∞ + Σ_j g_j µ_j + η∞/Δt,     E_rate = Σ_j g_j µ_j + η∞/Δt,
 
 as written for a one-step dashpot rate; after the first step the dashpot uses a
 second-order (BDF2) rate, which changes only its coefficients and adds u^{n−1} to the
-known part (see :mod:`dolfinx_cell.history`).
+known part (see :mod:`dolfinx_cell.constitutive.history`).
 
 The step matrix depends only on E_eff, so it is assembled and factorized again only
 when Δt or a parameter changes. A loop is a plain ``step()`` / ``run()`` pair: update
@@ -31,13 +31,13 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import compat, meshes
-from .fields import FieldContext, TimeFunction, as_field
-from .history import MaxwellHistory
-from .kinematics import Kinematics, elastic_stress, make_kinematics
-from .scene import Scene
+from .. import compat, meshes
+from ..constitutive.fields import FieldContext, TimeFunction, as_field
+from ..constitutive.history import MaxwellHistory
+from ..constitutive.kinematics import Kinematics, elastic_stress, make_kinematics
+from ..constitutive.spaces import QuadratureRule
+from ..scene import Scene
 from .solvers import Counters, LinearSolver
-from .spaces import QuadratureRule
 
 __all__ = ["Simulation"]
 
@@ -48,7 +48,7 @@ class Simulation:
     """Builds the discrete problem of a :class:`~dolfinx_cell.scene.Scene` and marches it.
 
     This class solves quasistatic scenes without contact in the displacement formulation;
-    :func:`~dolfinx_cell.factory.make_simulation` picks it or one of its subclasses
+    :func:`~dolfinx_cell.discrete.factory.make_simulation` picks it or one of its subclasses
     (inertia, mixed u–p, contact) from what the scene contains.
 
     Args:
@@ -60,13 +60,14 @@ class Simulation:
 
     #: the step's solver: a LinearSolver, or a NewtonSolver for nonlinear kinematics
     solver: Any
-    #: Subclasses that enforce contact (:mod:`dolfinx_cell.contact`) set this to True.
+    #: Subclasses that enforce contact (:mod:`dolfinx_cell.discrete.contact`) set this to True.
     accepts_obstacles = False
-    #: Subclasses that integrate inertia (:mod:`dolfinx_cell.dynamics`) set this to True.
+    #: Subclasses that integrate inertia (:mod:`dolfinx_cell.discrete.dynamics`) set this to True.
     supports_inertia = False
 
     formulation = "displacement"  # the Discretization.formulation this class solves
-    #: what an adaptive march did (:class:`~dolfinx_cell.stepping.StepStats`; None: no march)
+    #: what an adaptive march did (:class:`~dolfinx_cell.discrete.stepping.StepStats`; None: no
+    #: march)
     stepping: Any = None
 
     def __init__(self, scene: Scene, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):
@@ -313,7 +314,7 @@ class Simulation:
     def time_stepping(self) -> dict[str, Any]:
         """How time was discretized: the grid's mode, the steps taken and their shortest
         and longest lengths (zero-length jump steps excluded), and for an adaptive grid
-        the controller's statistics (:class:`~dolfinx_cell.stepping.StepStats`)."""
+        the controller's statistics (:class:`~dolfinx_cell.discrete.stepping.StepStats`)."""
         grid = self.scene.time
         if grid is None:
             return {"mode": "static"}
@@ -410,7 +411,7 @@ class Simulation:
 
     def spring_stress(self) -> Any:
         """UFL tensor of the Cauchy stress carried by the springs (see
-        :mod:`dolfinx_cell.observables`), finite at axis nodes."""
+        :mod:`dolfinx_cell.discrete.observables`), finite at axis nodes."""
         k = self.kin_output
         return k.cauchy(self.history.spring_stress(self.u, k), self.u)
 

@@ -8,7 +8,8 @@ Young's-type moduli, so a uniaxial bar obeys the 1D model with the same numbers.
 
 The relaxation function is R(t) = µ∞ + Σ µ_j e^{-t/τ_j} + η∞ δ(t).
 
-Each parameter may be a number or a :class:`~dolfinx_cell.fields.Field` (varying in space
+Each parameter may be a number or a :class:`~dolfinx_cell.constitutive.fields.Field` (varying in
+space
 or time). The constructors convert the classical models exactly; no "very large" or
 "very small" numbers stand in for limits, except in :func:`thesis_emulation`, which
 reproduces the thesis's own approach so that the two can be compared.
@@ -81,7 +82,7 @@ def burgers(E1: float, eta1: float, E2: float, eta2: float, nu: float) -> Genera
     """Burgers fluid: Maxwell (E1, η1) in series with Kelvin–Voigt (E2, η2), constant parameters.
 
     Reduced exactly to two Maxwell branches and no equilibrium spring by
-    :func:`~dolfinx_cell.series.in_series`.
+    :func:`~dolfinx_cell.constitutive.series.in_series`.
     """
     for name, v in (("E1", E1), ("eta1", eta1), ("E2", E2), ("eta2", eta2)):
         check_param(name, v)
@@ -116,7 +117,7 @@ def thesis_emulation(model: str, nu: float, big: float, **p: float) -> Generaliz
     Args:
         big: the large modulus that stands in for an infinitely stiff spring.
 
-    Warns (:class:`~dolfinx_cell.series.ConditioningWarning`) when big·eps exceeds the
+    Warns (:class:`~dolfinx_cell.constitutive.series.ConditioningWarning`) when big·eps exceeds the
     physical spring (E or k): then 1/big + 1/E rounds to 1/E, the emulation stops
     converging, and only the exact constructors remain accurate.
     """

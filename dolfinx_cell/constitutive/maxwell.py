@@ -4,7 +4,8 @@ An equilibrium spring of modulus ``E_inf`` (≥ 0), N Maxwell branches (modulus 
 relaxation time τ_j) and an optional parallel dashpot ``eta_inf``, all sharing one Poisson
 ratio ν (thesis eq. 36/69). The moduli are Young's-type moduli, so a uniaxial bar obeys
 the 1D model with the same numbers. The constructors of the classical models are in
-:mod:`dolfinx_cell.materials`, the series reduction in :mod:`dolfinx_cell.series`.
+:mod:`dolfinx_cell.constitutive.materials`, the series reduction in
+:mod:`dolfinx_cell.constitutive.series`.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any, Union
 
+from ..validation import check_nu, check_positive
 from .fields import Field, as_field
-from .validation import check_nu, check_positive
 
 __all__ = ["Branch", "GeneralizedMaxwell", "Param", "check_param", "is_zero"]
 
@@ -60,7 +61,7 @@ class GeneralizedMaxwell:
     name: str = "generalized-maxwell"  # label for output
     extra: dict = field(default_factory=dict, compare=False)  # the model's physical parameters
     # (a, b): the springs carry the branch stresses times 1 + a/b, plus σ∞ (3pF: (η2, η1));
-    # None: the springs carry σ∞ + Σ h_j (see :mod:`dolfinx_cell.observables`)
+    # None: the springs carry σ∞ + Σ h_j (see :mod:`dolfinx_cell.discrete.observables`)
     spring_ratio: tuple[Param, Param] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:

@@ -16,7 +16,7 @@ three-parameter viscoelastic fluid model". The 3pF (thesis eq. 57) is a dashpot 
 series with a Kelvin–Voigt element (spring k ∥ dashpot η2); its only spring is k, whose
 stress is s = D(k, ν) ε_KV, with ε_KV the strain of the Kelvin–Voigt element.
 The package integrates the 3pF in its exact parallel form
-(:func:`~dolfinx_cell.materials.fluid3`): σ = η∞ ε̇ + h, with η∞ = η1η2/(η1+η2) and one
+(:func:`~dolfinx_cell.constitutive.materials.fluid3`): σ = η∞ ε̇ + h, with η∞ = η1η2/(η1+η2) and one
 Maxwell branch h (µ_M, τ_M). Eliminating the series strains
 (σ = η1 ε̇_1 = s + η2 ε̇_KV, ε̇ = ε̇_1 + ε̇_KV) gives, derived here,
 
@@ -27,7 +27,7 @@ spring stress is the Maxwell-branch stress scaled pointwise by 1 + η2/η1. (Wit
 time-dependent η1 the parallel and series forms are no longer the same model; the scaling
 then uses the current η1, which is how the spring of the parallel form is defined.)
 The material records this as ``spring_ratio = (η2, η1)``
-(:func:`~dolfinx_cell.materials.fluid3`), and :meth:`Simulation.spring_stress` applies
+(:func:`~dolfinx_cell.constitutive.materials.fluid3`), and :meth:`Simulation.spring_stress` applies
 it. For a material without a ``spring_ratio``, the "spring part" is the stress stored in
 springs, σ∞ + Σ_j h_j (:meth:`Simulation.stress`), which for an elastic solid is the
 stress.
@@ -47,8 +47,8 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from . import compat
-from .kinematics import von_mises
+from .. import compat
+from ..constitutive.kinematics import von_mises
 
 __all__ = ["AxisStrains", "SpringVonMises", "VonMisesMax"]
 
@@ -57,7 +57,7 @@ class AxisStrains:
     """Strain along (z) and perpendicular to (r) the laser axis of a sphere of radius R.
 
     Args:
-        sim: a :class:`~dolfinx_cell.problem.Simulation` on a quarter or half disk.
+        sim: a :class:`~dolfinx_cell.discrete.problem.Simulation` on a quarter or half disk.
         radius: the undeformed radius R.
     """
 

@@ -1,11 +1,11 @@
 """Frictionless contact of the body with rigid walls: Lagrange multipliers (and penalty).
 
-:class:`ContactSimulation` is a :class:`~dolfinx_cell.problem.Simulation` whose step
-solve honours the scene's obstacles (:mod:`dolfinx_cell.obstacles`). Without contact the
+:class:`ContactSimulation` is a :class:`~dolfinx_cell.discrete.problem.Simulation` whose step
+solve honours the scene's obstacles (:mod:`dolfinx_cell.discrete.obstacles`). Without contact the
 step is K u = f (K with the symmetry conditions). The gap g = n · (x + u − p) is measured
 in the current configuration; for the straight walls used here it is affine in u.
-``method="penalty"`` is solved by :class:`dolfinx_cell.penalty.PenaltySimulation`;
-:func:`~dolfinx_cell.factory.make_simulation` picks the class from ``scene.contact``.
+``method="penalty"`` is solved by :class:`dolfinx_cell.discrete.penalty.PenaltySimulation`;
+:func:`~dolfinx_cell.discrete.factory.make_simulation` picks the class from ``scene.contact``.
 
 Multipliers: node-wise g_i ≥ 0 on the nodes of Γc, λ_i ≥ 0 (nodal force along n), λ_i g_i
 = 0, by the primal–dual active-set (semi-smooth Newton) method: for the active set 𝒜
@@ -43,9 +43,9 @@ from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import compat
+from .. import compat
+from ..scene import ContactSettings, Scene
 from .problem import Simulation
-from .scene import ContactSettings, Scene
 from .solvers import SolverError, lu_ksp
 
 __all__ = ["ChatterWatch", "ContactError", "ContactSettings", "ContactSimulation"]

@@ -1,7 +1,8 @@
 """Loads and constraints of a scene.
 
 Loads are surface tractions on named boundaries, each a spatial profile (a UFL
-expression of position, or a number) times a :class:`~dolfinx_cell.fields.TimeFunction`.
+expression of position, or a number) times a
+:class:`~dolfinx_cell.constitutive.fields.TimeFunction`.
 Constraints are zero-displacement symmetry conditions on named boundaries.
 """
 
@@ -13,7 +14,7 @@ from typing import Any, Union
 
 import ufl
 
-from .fields import TimeFunction, step
+from ..constitutive.fields import TimeFunction, step
 
 __all__ = ["NormalTraction", "Symmetry", "cos_power_profile"]
 

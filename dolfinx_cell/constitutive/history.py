@@ -61,7 +61,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import compat
+from .. import compat
 from .fields import FieldContext, TimeFunction, as_field
 from .kinematics import Kinematics, elastic_stress
 from .maxwell import GeneralizedMaxwell, is_zero

@@ -19,8 +19,8 @@ from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import compat
-from .errors import SolverError
+from .. import compat
+from ..errors import SolverError
 
 __all__ = ["Counters", "LinearSolver", "NewtonSolver", "SolverError", "lu_ksp", "lu_solver_type"]
 

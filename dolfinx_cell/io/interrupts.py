@@ -22,7 +22,7 @@ from typing import Any
 
 from mpi4py import MPI
 
-from .errors import Interrupted
+from ..errors import Interrupted
 
 __all__ = ["DeferredSignals"]
 

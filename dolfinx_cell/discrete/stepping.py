@@ -36,8 +36,9 @@ fresh controller, as the response after a jump starts a new transient.
 
 **Factorizations.** With a constant law the step matrix depends on the step length only
 (the dashpot uses the fixed-leading-coefficient BDF2 rate on adaptive grids, see
-:mod:`dolfinx_cell.history`), and the solver keeps the factorizations of the lengths met
-(:meth:`~dolfinx_cell.solvers.LinearSolver.select`). The restart after a jump has its
+:mod:`dolfinx_cell.constitutive.history`), and the solver keeps the factorizations of the lengths
+met
+(:meth:`~dolfinx_cell.discrete.solvers.LinearSolver.select`). The restart after a jump has its
 own leading coefficient 1/h, so a law with a dashpot has up to two matrices per level.
 """
 
@@ -50,7 +51,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from .errors import SolverError
+from ..errors import SolverError
 
 __all__ = ["Controller", "StepStats", "march"]
 
@@ -193,7 +194,7 @@ def march(sim: Any, observe: Any) -> list[float]:
     Raises:
         SolverError: the step fell below ``dt_min``, or the run exceeded the step limit.
     """
-    from .scene import MAX_STEPS
+    from ..scene import MAX_STEPS
 
     grid = sim.scene.time
     stats = StepStats(float(grid.rtol), float(grid.atol))

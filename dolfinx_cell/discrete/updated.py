@@ -33,9 +33,9 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
-from . import compat
+from .. import compat
+from ..constitutive.kinematics import elastic_stress
 from .contact import ContactSimulation
-from .kinematics import elastic_stress
 from .problem import Simulation
 from .solvers import LinearSolver
 

@@ -190,7 +190,7 @@ class FieldContext:
                 raise ValueError(
                     f"unknown region {name!r}; the mesh has regions {sorted(self.regions)}"
                 )
-            from . import compat
+            from .. import compat
 
             V0 = compat.create_scalar_space(self.mesh, "DG", 0)
             ind = fem.Function(V0, name=f"in_{name}")

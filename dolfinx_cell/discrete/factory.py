@@ -6,22 +6,22 @@ contains:
 =====================================  ==================================================
 the scene has                          the simulation is
 =====================================  ==================================================
-nothing special                        :class:`~dolfinx_cell.problem.Simulation`
+nothing special                        :class:`~dolfinx_cell.discrete.problem.Simulation`
                                        (quasistatic; no mass matrix, no contact)
-``density > 0``                        :class:`~dolfinx_cell.dynamics.NewmarkSimulation`
+``density > 0``                        :class:`~dolfinx_cell.discrete.dynamics.NewmarkSimulation`
                                        (adds the mass matrix)
-``discretization.formulation="mixed"`` :class:`~dolfinx_cell.mixed.MixedSimulation`
+``discretization.formulation="mixed"`` :class:`~dolfinx_cell.discrete.mixed.MixedSimulation`
                                        (Taylor–Hood u–p, elastic laws)
-``kinematics="updated"``               :class:`~dolfinx_cell.updated.UpdatedMeshSimulation`
-``kinematics="updated"`` + obstacles   :class:`~dolfinx_cell.updated.UpdatedContactSimulation`
+``kinematics="updated"``               :class:`~.updated.UpdatedMeshSimulation`
+``kinematics="updated"`` + obstacles   :class:`~.updated.UpdatedContactSimulation`
                                        (the thesis's moving-mesh scheme, an emulation)
-``kinematics="finite-strain"``         :class:`~dolfinx_cell.nonlinear.NonlinearSimulation`
+``kinematics="finite-strain"``         :class:`~.nonlinear.NonlinearSimulation`
                                        (total Lagrangian, Newton in every step)
-finite strain and obstacles            :class:`~dolfinx_cell.finite_contact.FiniteContactSimulation`
+finite strain and obstacles            :class:`~.finite_contact.FiniteContactSimulation`
                                        (multipliers' active set inside Newton), or
                                        ``FinitePenaltySimulation`` (penalty)
-obstacles, ``contact.method="lagrange"`` :class:`~dolfinx_cell.contact.ContactSimulation`
-obstacles, ``contact.method="penalty"``  :class:`~dolfinx_cell.penalty.PenaltySimulation`
+obstacles, ``contact.method="lagrange"`` :class:`~dolfinx_cell.discrete.contact.ContactSimulation`
+obstacles, ``contact.method="penalty"``  :class:`~dolfinx_cell.discrete.penalty.PenaltySimulation`
 =====================================  ==================================================
 
 Combinations that no solver implements yet (inertia with contact, mixed elements with
@@ -35,7 +35,7 @@ from typing import Any
 
 from mpi4py import MPI
 
-from .scene import Scene
+from ..scene import Scene
 
 __all__ = ["make_simulation", "simulation_class"]
 

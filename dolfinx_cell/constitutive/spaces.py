@@ -16,7 +16,7 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
-from . import compat
+from .. import compat
 
 __all__ = ["QuadratureField", "QuadratureRule"]
 

@@ -1,6 +1,6 @@
 """Frictionless contact by a penalty term, solved with a semi-smooth Newton method.
 
-:class:`PenaltySimulation` is the :class:`~dolfinx_cell.contact.ContactSimulation` of
+:class:`PenaltySimulation` is the :class:`~dolfinx_cell.discrete.contact.ContactSimulation` of
 ``ContactSettings(method="penalty")``. The step residual adds the UFL term on
 the potential contact boundary Γc
 
@@ -29,7 +29,7 @@ from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import compat
+from .. import compat
 from .contact import ContactError, ContactSimulation
 from .solvers import lu_ksp
 

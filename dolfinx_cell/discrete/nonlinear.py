@@ -1,6 +1,7 @@
 """The finite-strain (total-Lagrangian) balance, solved by Newton's method in every step.
 
-With the kinematics of :class:`~dolfinx_cell.kinematics.AxisymmetricFiniteStrain`, a step
+With the kinematics of :class:`~dolfinx_cell.constitutive.kinematics.AxisymmetricFiniteStrain`, a
+step
 from t_n to t_{n+1} solves for u^{n+1}
 
     ∫ S^{n+1} : δE(u^{n+1}; v) 2πR dX = ∫ t^{n+1}(X) (J F⁻ᵀ N) · v 2πR dS,
@@ -10,7 +11,7 @@ with the second Piola–Kirchhoff stress of the generalized-Maxwell law
     S^{n+1} = (E∞ + Σ_j g_j E_j) S₁(C^{n+1}) + Σ_j e^{−x_j} H_j^n − (Σ_j g_j E_j) S₁(Cⁿ) + S_v,
 
 the finite-strain form of the Kaliske–Rothert recursion (H_j PK2 4-vectors in the
-quadrature space, updated by :meth:`~dolfinx_cell.history.MaxwellHistory.update` with
+quadrature space, updated by :meth:`~dolfinx_cell.constitutive.history.MaxwellHistory.update` with
 S₁ in place of D(1, ν) ε). It is explicit in u^{n+1}, so no local Newton is needed. The
 parallel dashpot is objective: the Newtonian spatial stress σ_v = η∞ D(1, ν) d of the
 rate of deformation d = sym(Ḟ F⁻¹), pulled back, S_v = J F⁻¹ σ_v F⁻ᵀ, with Ḟ from the
@@ -27,8 +28,8 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from .errors import SolverError
-from .kinematics import elastic_stress
+from ..constitutive.kinematics import elastic_stress
+from ..errors import SolverError
 from .problem import Simulation
 from .solvers import NewtonSolver
 
@@ -36,7 +37,7 @@ __all__ = ["NonlinearSimulation"]
 
 
 class NonlinearSimulation(Simulation):
-    """A :class:`~dolfinx_cell.problem.Simulation` whose balance is nonlinear in u (finite
+    """A :class:`~dolfinx_cell.discrete.problem.Simulation` whose balance is nonlinear in u (finite
     strain): each step is a Newton solve (see the module docstring)."""
 
     def __init__(self, scene: Any, comm: MPI.Comm = MPI.COMM_WORLD, body: Any = None):

@@ -57,7 +57,7 @@ class RunFiles:
 
     def xdmf(self, mesh: Any) -> Any:
         """The XDMF writer of the run (``<stem>.partial.xdmf`` until it is closed)."""
-        from .io import XDMFWriter
+        from . import XDMFWriter
 
         return XDMFWriter(self.folder / f"{self.stem}.xdmf", mesh)
 
@@ -71,7 +71,7 @@ class RunFiles:
             complete: final names (True) or partial ones (False).
             figures: ``figures(folder, stem)`` writes the scene's PNGs named from ``stem``.
         """
-        from . import io
+        from .. import io
 
         stem = self.stem if complete else f"{self.stem}.partial"
         io.write_json(self.folder / f"{stem}.json", summary, self.comm)

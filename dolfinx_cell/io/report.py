@@ -76,7 +76,7 @@ def fit_table(r: dict[str, Any]) -> str:
 
 def as_json(result: dict[str, Any]) -> str:
     """``result`` as one line of standard JSON (NaN and infinities refused)."""
-    from .io import to_json
+    from . import to_json
 
     return to_json(result)
 

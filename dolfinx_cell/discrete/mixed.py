@@ -24,16 +24,16 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from . import compat
+from .. import compat
+from ..scene import Scene
 from .problem import Simulation
-from .scene import Scene
 from .solvers import LinearSolver
 
 __all__ = ["MixedSimulation"]
 
 
 class MixedSimulation(Simulation):
-    """A :class:`~dolfinx_cell.problem.Simulation` with Taylor–Hood u–p elements.
+    """A :class:`~dolfinx_cell.discrete.problem.Simulation` with Taylor–Hood u–p elements.
 
     ``scene.discretization.degree`` is the displacement degree k (≥ 2); the pressure has
     degree k − 1. ``self.u`` is kept equal to the displacement part after each solve, so

@@ -16,7 +16,7 @@ parameter changes. With inertia the body cannot move in zero time, so a zero-len
 at a load jump only switches the load (the jump acts from the next step). The body starts
 at rest: u = v = a = 0.
 
-:func:`~dolfinx_cell.factory.make_simulation` builds this class for a scene whose density
+:func:`~dolfinx_cell.discrete.factory.make_simulation` builds this class for a scene whose density
 is positive.
 """
 
@@ -30,7 +30,7 @@ from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
 
-from . import compat
+from .. import compat
 from .problem import Simulation
 
 __all__ = ["NewmarkSimulation"]

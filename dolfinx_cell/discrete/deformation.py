@@ -21,8 +21,8 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from . import compat
-from .errors import ValidityStop
+from .. import compat
+from ..errors import ValidityStop
 
 __all__ = ["Deformation", "StrainWatch", "ValidityStop", "inversion"]
 
@@ -37,7 +37,8 @@ class Deformation:
     The expression is compiled once; :meth:`evaluate` reads the live ``sim.u``.
 
     Args:
-        sim: any :class:`~dolfinx_cell.problem.Simulation` (uses ``u``, ``mesh``, ``comm``).
+        sim: any :class:`~dolfinx_cell.discrete.problem.Simulation` (uses ``u``, ``mesh``,
+            ``comm``).
         degree: quadrature degree of the evaluation points.
     """
 
