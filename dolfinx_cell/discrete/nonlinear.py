@@ -96,13 +96,13 @@ class NonlinearSimulation(Simulation):
         """Start Newton from the linear extrapolation of the last two states,
         u^n + (Δt/Δt_prev)(u^n − u^{n−1}), inside a smooth stretch of the history (not after
         a jump or a restart): about one Newton iteration fewer per step."""
-        a = self.step_arguments
-        if self.u_older is None or a.get("restart", True) or not a.get("dt_prev"):
+        a, old, older = self.step_arguments, self.u_old, self.u_older
+        if old is None or older is None or a.get("restart", True) or not a.get("dt_prev"):
             return
         ratio = a["dt"] / a["dt_prev"]
-        self.u.x.array[:] += ratio * (self.u_old.x.array - self.u_older.x.array)
+        self.u.x.array[:] += ratio * (old.x.array - older.x.array)
         if not self.admissible():  # an extrapolation through an inversion: start from u^n
-            self.u.x.array[:] = self.u_old.x.array
+            self.u.x.array[:] = old.x.array
 
     def _newton(self) -> None:
         """Newton from the current u; a converged state that inverts an element (det F ≤ 0

@@ -266,7 +266,7 @@ def fit_curves(module: Any, curves: Sequence[tuple[Any, Data]], free: Sequence[s
     unc = uncertainty(model, x, J, r)
     seconds = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     sig = None if any(d.sigma is None for d in datas) else \
-        np.concatenate([d.sigma for d in datas]).tolist()  # type: ignore[misc]
+        np.concatenate([d.sigma for d in datas]).tolist()
     return FitResult(
         free=[f.name for f in fp],
         estimates={f.name: f.from_x(v) for f, v in zip(fp, x)},
