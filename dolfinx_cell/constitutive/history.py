@@ -53,7 +53,6 @@ cell, ghosts included, so they need no global solve and no communication.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -65,18 +64,10 @@ from .. import compat
 from .fields import FieldContext, TimeFunction, as_field
 from .kinematics import Kinematics, elastic_stress
 from .maxwell import GeneralizedMaxwell, is_zero
+from .rates import dashpot_rate, relaxation_factors
 from .spaces import QuadratureRule
 
-__all__ = ["MaxwellHistory", "relaxation_factors"]
-
-
-def relaxation_factors(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Decay e^{-x} and increment weight g(x) = (1 − e^{-x})/x, accurate for all x ≥ 0."""
-    x = np.asarray(x, dtype=float)
-    decay = np.exp(-x)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = np.where(x > 0.0, -np.expm1(-x) / np.where(x > 0.0, x, 1.0), 1.0)
-    return decay, g
+__all__ = ["MaxwellHistory"]
 
 
 def _inplace_view(f: Any) -> np.ndarray:
@@ -213,31 +204,6 @@ class MaxwellHistory:
         return [h for f in self._fields.values() for h in f.histories()]
 
     # ----------------------------------------------------------------- per step
-    def _rate(self, dt: float, restart: bool, dt_prev: float | None,
-              dt_prev2: float | None) -> tuple[float, float, float]:
-        """(a, c, c₂) of ε̇ ≈ a (ε − εⁿ) + c (εⁿ⁻¹ − εⁿ) + c₂ (εⁿ⁻² − εⁿ); sets bdf_order."""
-        a_rate, c_rate, c2_rate = 1.0 / dt if dt > 0 else math.inf, 0.0, 0.0
-        self.bdf_order = 1 if self.material.has_dashpot else 0
-        if not self.material.has_dashpot or restart or dt_prev is None or dt_prev <= 0:
-            return a_rate, c_rate, c2_rate
-        if self.fixed_leading:
-            a_rate = 1.5 / dt
-            if dt_prev2 is not None and dt_prev2 > 0:
-                h1, h2 = dt_prev, dt_prev2
-                c_rate = dt * (h1 + h2 - dt) / (h1 * h2) / (2.0 * dt)
-                c2_rate = dt * (dt - h1) / ((h1 + h2) * h2) / (2.0 * dt)
-                self.bdf_order = 2
-            else:  # two states: the linear predictor (second order when Δt = Δt_{n−1})
-                c_rate = dt / dt_prev / (2.0 * dt)
-                self.bdf_order = 2 if dt == dt_prev else 1
-            return a_rate, c_rate, c2_rate
-        w = dt / dt_prev
-        if w <= 2.4:
-            a_rate = (1.0 + 2.0 * w) / (dt * (1.0 + w))
-            c_rate = w * w / (dt * (1.0 + w))
-            self.bdf_order = 2
-        return a_rate, c_rate, c2_rate
-
     def prepare(
         self, t_old: float, t_new: float, dt: float, restart: bool = True,
         dt_prev: float | None = None, dt_prev2: float | None = None,
@@ -255,7 +221,8 @@ class MaxwellHistory:
         :attr:`matrix_key` (what E_eff depends on, for a constant law).
         """
         m = self.material
-        a_rate, c_rate, c2_rate = self._rate(dt, restart, dt_prev, dt_prev2)
+        a_rate, c_rate, c2_rate, self.bdf_order = dashpot_rate(
+            dt, restart, dt_prev, dt_prev2, self.fixed_leading, self.material.has_dashpot)
         self.matrix_key = (dt, a_rate) if not self._time_dependent else None
         key = (dt, a_rate, c_rate, c2_rate) if not self._time_dependent else None
         if key is not None and key == self._last_key:

@@ -32,11 +32,12 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from .. import compat, meshes
-from ..constitutive.fields import FieldContext, TimeFunction, as_field
+from ..constitutive.fields import FieldContext, TimeFunction
 from ..constitutive.history import MaxwellHistory
 from ..constitutive.kinematics import Kinematics, elastic_stress, make_kinematics
 from ..constitutive.spaces import QuadratureRule
 from ..scene import Scene
+from .queries import Queries
 from .solvers import Counters, LinearSolver
 
 __all__ = ["Simulation"]
@@ -44,7 +45,7 @@ __all__ = ["Simulation"]
 _EPS = float(np.finfo(float).eps)
 
 
-class Simulation:
+class Simulation(Queries):
     """Builds the discrete problem of a :class:`~dolfinx_cell.scene.Scene` and marches it.
 
     This class solves quasistatic scenes without contact in the displacement formulation;
@@ -353,69 +354,3 @@ class Simulation:
         for k, v in saved["attributes"].items():
             setattr(self, k, copy.deepcopy(v))
         self._set_loads(self.t, self._after_jump)
-
-    # ------------------------------------------------------------------ queries
-    @property
-    def after_jump(self) -> bool:
-        """Whether the state is the one just after a load jump (a zero-length step)."""
-        return self._after_jump
-
-    def load_factors(self) -> list[float]:
-        """The current value of each load's time history, in the order of ``scene.loads``."""
-        return [float(c.value) for c, _ in self._load_constants]
-
-    @property
-    def material(self) -> Any:
-        """The scene's material law."""
-        return self.scene.material
-
-    def parameter(self, name: str) -> Any:
-        """A material parameter as UFL (a Constant or a quadrature field of the current
-        time): ``E_inf``, ``eta_inf``, ``E_<j>``, ``tau_<j>`` or a name of the model's
-        own parameters (``material.extra``, e.g. ``k``, ``eta1``, ``eta2`` of a 3pF)."""
-        mat = self.scene.material
-        params = {**mat.extra, **mat.parameters()}
-        if name not in params:
-            raise ValueError(f"unknown material parameter {name!r}; "
-                             f"the material has {sorted(params)}")
-        return as_field(params[name]).build(self.ctx)
-
-    def internal(self, name: str) -> Any:
-        """An internal variable by name (``h_<j>``: the stress of Maxwell branch j) as a
-        quadrature field."""
-        return self.history.internal(name)
-
-    def num_dofs(self) -> int:
-        """Global number of displacement dofs."""
-        im = self.V.dofmap.index_map
-        return int(im.size_global * self.V.dofmap.index_map_bs)
-
-    def reference_coordinates(self) -> np.ndarray:
-        """Reference (r, z) of every displacement dof (owned and ghost), (n, 2)."""
-        return self.V.tabulate_dof_coordinates()[:, :2]
-
-    def point_values(self, points: np.ndarray, u: Any = None) -> np.ndarray:
-        """Displacement (or the vector Function ``u`` of the same space) at physical (r, z)
-        points, identical on every rank."""
-        if self._tree is None:  # the mesh does not move: one tree serves every call
-            self._tree = compat.bb_tree(self.mesh)
-        f = self.u if u is None else u
-        return compat.eval_points(f, np.asarray(points, dtype=float), self._tree)
-
-    def stress(self) -> Any:
-        """UFL expression of the total Cauchy stress tensor at the current state (elastic
-        part plus internal variables; the dashpot's instantaneous stress is not included),
-        finite at axis nodes."""
-        k = self.kin_output
-        return k.cauchy(self.history.total_stress(self.u, k), self.u)
-
-    def spring_stress(self) -> Any:
-        """UFL tensor of the Cauchy stress carried by the springs (see
-        :mod:`dolfinx_cell.discrete.observables`), finite at axis nodes."""
-        k = self.kin_output
-        return k.cauchy(self.history.spring_stress(self.u, k), self.u)
-
-    def boundary_integral(self, expr: Any, boundary: str) -> float:
-        """∫ expr 2πr ds over a named boundary, summed over ranks."""
-        form = fem.form(expr * self.kin.weight() * self.ds(self.body.facets[boundary]))
-        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
