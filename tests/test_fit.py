@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -146,13 +147,13 @@ def test_unidentifiable_pair_is_flagged():
 
 
 # ---------------------------------------------------------------- sensitivities
-def taylor_remainders(comm: MPI.Comm, model_name: str = "3pf") -> list[float]:
+def taylor_remainders(comm: MPI.Comm, model_name: str = "3pf", **extra: Any) -> list[float]:
     """|Φ(x + h d) − Φ(x) − h ∇Φ·d| for h = 0.04 / 2^k, Φ = ½‖r‖² of a block fit, with
-    the tangent-linear gradient ∇Φ = Jᵀr."""
+    the tangent-linear gradient ∇Φ = Jᵀr (``extra``: more block parameters)."""
     from dolfinx_cell.fitting.estimate import jacobian
 
     values, names = CASES[model_name]
-    true = block.BlockParams(model=model_name, t_off=30.0, t_end=60.0, **values)
+    true = block.BlockParams(model=model_name, t_off=30.0, t_end=60.0, **values, **extra)
     data, grid = synthetic(true, dt=2.0)
     free = free_parameters(true, list(names))
     model = ForwardModel(block, true, data, free, grid, comm)
@@ -394,3 +395,37 @@ def test_tangent_of_the_remodeling_schedule():
                                    atol=1e-6 * np.max(np.abs(fd[:, j])))
     with pytest.raises(ValueError, match="does not remodel"):
         stretcher.StretcherParams(params="table42-2.5s", tau2=0.5)
+
+
+@pytest.mark.parametrize("model_name", ["sls", "kv", "3pf"])
+def test_tangent_at_finite_strain(model_name):
+    """Finite strain (Newton in every step): the tangent of the nonlinear step — its
+    Jacobian, the PK2 branch recursion's derivative S₁′(u)[δu], the objective dashpot —
+    against central differences, at strains of order 0.25."""
+    from dolfinx_cell.fitting.estimate import fd_jacobian
+
+    values, names = CASES[model_name]
+    true = block.BlockParams(model=model_name, t_off=30.0, sigma0=0.03,
+                             kinematics="finite-strain", **values)
+    data, grid = synthetic(true, dt=2.0)
+    assert np.max(np.abs(data.y)) > 0.2  # a large strain
+    free = free_parameters(true, list(names))
+    model = ForwardModel(block, true, data, free, grid)
+    assert model.tangent_candidates() == list(range(len(free)))
+    x = model.start() + 0.1
+    y, dY = model.with_tangent(x, list(range(len(free))))
+    fd = fd_jacobian(model, x, np.ones(len(data)))
+    # the tangent is exact to the Newton tolerance (1e-10 relative updates); the
+    # differences to their O(h²) = 1e-8 truncation: agreement to 1e-6 of each column
+    for j in range(len(free)):
+        np.testing.assert_allclose(dY[:, j], fd[:, j], rtol=0,
+                                   atol=1e-6 * np.max(np.abs(fd[:, j])))
+    np.testing.assert_allclose(y, model(x), rtol=1e-9)
+
+
+def test_taylor_at_finite_strain():
+    """The Taylor remainder with the finite-strain tangent gradient falls as h² (3pF
+    block creeping to 90 % strain)."""
+    rem = taylor_remainders(COMM, "3pf", sigma0=0.03, kinematics="finite-strain")
+    slopes = np.log2(np.array(rem[:-1]) / np.array(rem[1:]))
+    assert np.all(slopes > 1.8) and np.all(slopes < 2.2), slopes

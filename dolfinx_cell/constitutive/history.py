@@ -338,25 +338,30 @@ class MaxwellHistory:
 
     def coefficients(self) -> dict[str, Any]:
         """The current step's coefficients as arrays (one value if uniform): ``E_eff``,
-        ``E_rate``, ``E_older``, ``E_oldest`` (those the law has) and the branch factors
+        ``E_rate``, ``E_older``, ``E_oldest`` (those the law has; at finite strain also
+        ``E_spring``, ``E_branch``, ``eta``) and the branch factors
         ``decay`` = [e^{−x_j}] and ``gmu`` = [g_j E_j], shaped to broadcast over (points, 4)."""
-        out: dict[str, Any] = {"E_eff": self.E_eff_coef.current}
-        for name in ("E_rate", "E_older", "E_oldest"):
+        out: dict[str, Any] = {k: c.current for k, c in self._scalars().items()}
+        out["decay"], out["gmu"] = list(self._decay), list(self._gmu)
+        return out
+
+    def _scalars(self) -> dict[str, Any]:
+        """The scalar coefficients the balance reads, by name (finite strain adds the
+        springs' E_spring, E_branch and the dashpot's eta)."""
+        names = ["E_eff", "E_rate", "E_older", "E_oldest"]
+        if self.split:
+            names += ["E_spring", "E_branch"] + (["eta"] if self.material.has_dashpot else [])
+        out = {}
+        for name in names:
             coef = getattr(self, f"{name}_coef", None)
             if coef is not None:
-                out[name] = coef.current
-        out["decay"], out["gmu"] = list(self._decay), list(self._gmu)
+                out[name] = coef
         return out
 
     def scalar_coefficients(self) -> dict[str, Any]:
         """The UFL coefficients (a Constant, or a quadrature Function) of
         :meth:`coefficients`' scalars, by name."""
-        out = {"E_eff": self.E_eff_coef.coef}
-        for name in ("E_rate", "E_older", "E_oldest"):
-            coef = getattr(self, f"{name}_coef", None)
-            if coef is not None:
-                out[name] = coef.coef
-        return out
+        return {k: c.coef for k, c in self._scalars().items()}
 
     def internal_arrays(self) -> list[np.ndarray]:
         """The internal variables h_j as (points, 4) arrays (live; do not write)."""

@@ -78,6 +78,7 @@ class NonlinearSimulation(Simulation):
         # follower loads: the current normal and area
         R = R - self._load_form(v, w, normal=lambda n: kin.nanson(u, n))
         self._loads_before = [0.0] * len(sc.loads)  # the load factors of the last solve
+        self.step_residual = R  # the step's residual R(u^{n+1}; past states, coefficients)
         J = ufl.derivative(R, u, du)
         self._det_f = self.rule.compile(ufl.det(kin.deformation_gradient(u)))
         self.solver = NewtonSolver(R, J, u, self.bcs, self.counters, prefix=f"{sc.name}_",

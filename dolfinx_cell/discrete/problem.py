@@ -163,6 +163,7 @@ class Simulation(Queries):
             L = ufl.inner(fem.Constant(self.mesh, PETSc.ScalarType((0.0, 0.0))), v) * w * self.dx
         #: the step's bilinear and linear forms (UFL): a(u^{n+1}, v) = L(v)
         self.step_forms = (a, L)
+        self.step_residual = ufl.action(a, self.u) - L  # R(u^{n+1}) of the step
         self.solver = LinearSolver(a, L, self.bcs, self.u, self.counters, prefix=f"{sc.name}_")
         self._cache_factorizations()
 

@@ -280,6 +280,7 @@ class NewtonSolver:
         n = compat.petsc_vec(u).getSize()
         self.floor = 100.0 * np.finfo(float).eps * extent * n**0.5
         self.residuals: list[float] = []  # the residual norms of the last solve
+        self._factored_at_u = False  # the factorization is J at the current u
 
     def mark_matrix_changed(self) -> None:
         """The Jacobian is assembled in every iteration anyway."""
@@ -313,6 +314,7 @@ class NewtonSolver:
         x = compat.petsc_vec(self.u)
         x.axpy(-1.0, self.du)
         self.u.x.scatter_forward()
+        self._factored_at_u = False  # u moved away from the factorization
 
     def solve(self) -> int:
         """Iterate to convergence from the current u; returns the iteration count."""
@@ -363,6 +365,23 @@ class NewtonSolver:
                               "along the update (line search exhausted)")
         self.du.scale(alpha)
         return alpha == 1.0
+
+    def solve_rhs(self, b: Any, x: Any) -> None:
+        """Solve J(u) x = b with the Jacobian at the current (converged) u into the
+        Function ``x``, e.g. a tangent-linear step: the last Newton factorization was at
+        the iterate before, so the first call after a solve assembles and factorizes J(u)
+        once (then every further right-hand side reuses it)."""
+        if not self._factored_at_u:
+            self.assemble_matrix()
+            self.ksp.setOperators(self.A)
+            self.counters.factorizations += 1
+            self._factored_at_u = True
+        self.ksp.solve(b, compat.petsc_vec(x))
+        reason = self.ksp.getConvergedReason()
+        if reason <= 0:
+            raise SolverError(f"linear solve failed: KSP converged reason {reason}")
+        x.x.scatter_forward()
+        self.counters.solves += 1
 
     def destroy(self) -> None:
         """Free the PETSc objects."""

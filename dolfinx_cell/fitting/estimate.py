@@ -8,11 +8,11 @@ the bounds) over x = ln p for positive parameters (see :mod:`.model`).
 
 **Sensitivities.** Parameters that change only the material (a scene's
 ``TANGENT_FIELDS``: moduli, viscosities, profile amplitudes and steepness) of a
-small-strain quasistatic scene without contact, with an observable linear in the
-displacement, get tangent-linear sensitivities through the time loop
+quasistatic scene without contact, small or finite strain, with an observable linear in
+the displacement, get tangent-linear sensitivities through the time loop
 (:mod:`.tangent`): all of them from one forward run, each costing one back-substitution
 per step on the step's factorization. The others (geometry: radius, cortex thickness,
-taper angle; loads; ν; any parameter of a contact or finite-strain scene) get central
+taper angle; loads; ν; any parameter of a contact scene) get central
 differences with the step h = 1e-4 in x (two forward runs per parameter and Jacobian, on
 the frozen grid, where the objective is smooth; truncation O(h²) relative).
 ``sensitivity_method`` says which for each parameter.

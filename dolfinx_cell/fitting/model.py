@@ -155,7 +155,7 @@ class ForwardModel:
         change only the material and the observable is linear in the displacement."""
         mod = self.module
         if not hasattr(mod, "linear_observable") or \
-                getattr(self.params, "kinematics", "small-strain") != "small-strain":
+                getattr(self.params, "kinematics", "small-strain") == "updated":
             return []
         fields = getattr(mod, "TANGENT_FIELDS", ())
         return [i for i, f in enumerate(self.free) if f.name in fields]

@@ -19,9 +19,13 @@ parameters sampled at the quadrature points, then g_j, e^{−x_j}, the dashpot's
 coefficients), differentiated by central differences of those pointwise formulas with a
 step 1e-6 in ln p: no solve, and an error of O(1e-12) relative.
 
-Applies to constant or remodeling materials of a quasistatic small-strain scene without
-contact (the :class:`~dolfinx_cell.discrete.problem.Simulation` class itself), for parameters
-that change only the material, and to observables linear in the displacement.
+Applies to constant or remodeling materials of a quasistatic scene without contact, in
+small strain (:class:`~dolfinx_cell.discrete.problem.Simulation`, the step's matrix) or at
+finite strain (:class:`~dolfinx_cell.discrete.nonlinear.NonlinearSimulation`: the
+residual is nonlinear in u^{n+1}, A is its Jacobian — the last Newton factorization, exact
+to the Newton tolerance — and the branch recursion's tangent uses the directional
+derivative S₁′(u)[δu] of the PK2 stress), for parameters that change only the material,
+and to observables linear in the displacement.
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ import ufl
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from petsc4py import PETSc
+from ufl.algorithms.apply_algebra_lowering import apply_algebra_lowering
+from ufl.algorithms.apply_derivatives import apply_derivatives
 
 from .. import compat
 from ..constitutive.history import MaxwellHistory
@@ -46,10 +52,12 @@ COEFFICIENT_STEP = 1e-6  # central-difference step in ln p of the pointwise coef
 
 
 def supports_tangent(sim: Any) -> bool:
-    """Whether a simulation's step is the linear one this module differentiates."""
+    """Whether a simulation's step is one this module differentiates: the quasistatic
+    balance without contact, small strain (linear) or finite strain (Newton)."""
+    from ..discrete.nonlinear import NonlinearSimulation
     from ..discrete.problem import Simulation
 
-    return type(sim) is Simulation and sim.kin.linear
+    return (type(sim) is Simulation and sim.kin.linear) or type(sim) is NonlinearSimulation
 
 
 class _Parameter:
@@ -115,8 +123,7 @@ class TangentObserver:
 
     def _build_forms(self) -> None:
         sim, h = self.sim, self.sim.history
-        a, L = sim.step_forms
-        R = ufl.action(a, sim.u) - L
+        R = sim.step_residual
         standin = {}
         self._standins: dict[str, Any] = {}  # name -> quadrature field holding a Constant
         for name, coef in h.scalar_coefficients().items():
@@ -137,7 +144,11 @@ class TangentObserver:
                 T = T + ufl.derivative(R, h.h_pred.function, p.dpred.function)
             p.form = fem.form(-T)
             p.b = fem_petsc.create_vector(p.form)
-            p.ds_tan = (self._evaluator(dS(p.du, p.past["u_old"], nu)) if p.dh else None)
+            if p.dh:  # S₁′(u)[δu] − S₁′(uⁿ)[δuⁿ] (the increment itself in small strain)
+                inc = apply_algebra_lowering(dS(sim.u, sim.u_old, nu))
+                d = ufl.derivative(inc, sim.u, p.du) + ufl.derivative(inc, sim.u_old,
+                                                                      p.past["u_old"])
+                p.ds_tan = self._evaluator(apply_derivatives(d))
 
     def _evaluator(self, expr: Any) -> Callable[[], np.ndarray]:
         sim = self.sim
