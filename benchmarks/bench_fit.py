@@ -1,11 +1,15 @@
-"""What a fit costs: a 3-parameter stretcher fit, and a batch on 1 and 2 ranks.
+"""What a fit costs: 3-parameter fits (stretcher; block at finite strain), and a batch.
 
 1. The stretcher's creep curve (3pF, exponential profile, the 0.2 s set of Table 4.2,
    default mesh; quick: h = 0.4), made by the model at known cortex k, η1, η2 and fitted
    from a factor 3 away, with tangent-linear sensitivities and again with central
    differences: wall time, forward runs, tangent solves, iterations, final cost and the
    recovery error of each, and the ratio of their times.
-2. A batch of 8 synthetic KV block curves (1 % noise) fitted on 1 rank and on 2 ranks
+2. The same comparison at finite strain: a 3pF block (k, η1, η2) creeping to 90 % strain
+   and recovering (P2, h = 0.15; quick: h = 0.5), where every forward step is a Newton
+   solve and the tangent adds one factorization per step and one back-substitution per
+   parameter.
+3. A batch of 8 synthetic KV block curves (1 % noise) fitted on 1 rank and on 2 ranks
    (``mpiexec -n 2``, the communicator split per fit): the speedup.
 
     PYTHONPATH=. python3 benchmarks/bench_fit.py        (DOLFINX_CELL_QUICK=1: coarser)
@@ -56,6 +60,40 @@ def stretcher_fit(quick: bool) -> dict:
     return out
 
 
+def finite_strain_fit(quick: bool) -> dict:
+    true = block.BlockParams(model="3pf", k=0.1, eta1=2.0, eta2=2.0, sigma0=0.03, t_off=30.0,
+                             dt=2.0, kinematics="finite-strain", h=0.5 if quick else 0.15,
+                             degree=1 if quick else 2)
+    rec = block.simulate(true, None, COMM)
+    last = {float(r["t"]): float(r["strain_zz"]) for r in rec.rows}
+    t = np.array(sorted(last))[1:]
+    data = Data(t, np.array([last[x] for x in t]), None, "strain_zz")
+    free = ["k", "eta1", "eta2"]
+    start = dataclasses.replace(true, k=0.3, eta1=2.0 / 3, eta2=6.0)
+    out = {"dofs": rec.simulation.num_dofs(), "points": len(data),
+           "max_strain": float(np.max(np.abs(data.y)))}
+    for method in ("auto", "fd"):
+        r = fit(block, start, data, free, comm=COMM, sensitivities=method)
+        err = max(abs(r.estimates[n] / getattr(true, n) - 1) for n in free)
+        out[method] = {"fit_s": r.seconds, "forward_runs": r.forward_runs,
+                       "tangent_solves": r.tangent_solves, "iterations": r.iterations,
+                       "max_rel_error": err, "cost": r.cost,
+                       "methods": sorted(set(r.sensitivity_method.values()))}
+    return out
+
+
+def _report(title: str, res: dict) -> None:
+    print(title)
+    for method in ("auto", "fd"):
+        r = res[method]
+        print(f"  {'/'.join(r['methods']):8s} {r['fit_s']:6.1f} s, {r['forward_runs']} "
+              f"forward runs, {r['tangent_solves']} tangent solves, {r['iterations']} "
+              f"iterations, cost {r['cost']:.2e}, largest relative error "
+              f"{r['max_rel_error']:.1e}")
+    print(f"  time of differences / tangent: {res['fd']['fit_s'] / res['auto']['fit_s']:.2f}",
+          flush=True)
+
+
 def _curves(folder: Path, n: int) -> None:
     true = block.BlockParams(model="kv", t_off=30.0, dt=2.0)
     rec = block.simulate(true, None, MPI.COMM_SELF)
@@ -87,16 +125,12 @@ def main() -> None:
     quick = demo_support.quick()
     sf = stretcher_fit(quick)
     if COMM.rank == 0:
-        print(f"stretcher 3-parameter fit ({sf['dofs']} dofs, {sf['points']} points; the "
-              f"first run, with its mesh, {sf['one_run_s']:.2f} s):")
-        for method in ("auto", "fd"):
-            r = sf[method]
-            print(f"  {'/'.join(r['methods']):8s} {r['fit_s']:6.1f} s, {r['forward_runs']} "
-                  f"forward runs, {r['tangent_solves']} tangent solves, {r['iterations']} "
-                  f"iterations, cost {r['cost']:.2e}, largest relative error "
-                  f"{r['max_rel_error']:.1e}")
-        print(f"  time of differences / tangent: {sf['fd']['fit_s'] / sf['auto']['fit_s']:.2f}",
-              flush=True)
+        _report(f"stretcher 3-parameter fit ({sf['dofs']} dofs, {sf['points']} points; the "
+                f"first run, with its mesh, {sf['one_run_s']:.2f} s):", sf)
+    ff = finite_strain_fit(quick)
+    if COMM.rank == 0:
+        _report(f"finite-strain 3pF block fit ({ff['dofs']} dofs, {ff['points']} points, "
+                f"strain up to {ff['max_strain']:.2f}):", ff)
     if COMM.size > 1:
         return
     with tempfile.TemporaryDirectory() as tmp:
