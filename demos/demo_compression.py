@@ -48,17 +48,21 @@ if r["max_penetration"] > 1e-8:
 
 # ## Mesh convergence of the force at 30 %
 #
-# The surface mesh size h_s is halved (the interior size follows, 4 h_s up to 0.25 R).
-# The force is the walls' reaction, summed from the contact multipliers.
+# The surface mesh size h_s and the interior size h = 2 h_s are halved together. The
+# force is the walls' reaction, summed from the contact multipliers; the observed order
+# is log₂ of the ratio of successive changes.
 
 # +
 sizes = (0.1, 0.05) if QUICK else (0.1, 0.05, 0.025, 0.0125)
 forces = []
 for hs in sizes:
-    q = compression.run_compression(CompressionParams(dt=0.25, h=min(0.25, 4 * hs),
-                                                      h_surface=hs), comm=comm)
+    q = compression.run_compression(CompressionParams(dt=0.25, h=2 * hs, h_surface=hs),
+                                    comm=comm)
     forces.append(q["force_nN"])
     change = "" if len(forces) == 1 else f"   change {forces[-1] - forces[-2]:+.2e}"
+    if len(forces) > 2:
+        ratio = abs(forces[-2] - forces[-3]) / abs(forces[-1] - forces[-2])
+        change += f"   observed order {np.log2(ratio):.2f}"
     say(f"h_s = {hs:<7g} dofs {q['num_dofs']:6d}  F = {q['force_nN']:.6f} nN{change}")
 # -
 
