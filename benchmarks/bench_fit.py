@@ -38,6 +38,19 @@ COMM = MPI.COMM_WORLD
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _compare(module, true, start, data: Data, free: list[str]) -> dict:
+    """The same fit with tangent-linear sensitivities ("auto") and with differences."""
+    out = {}
+    for method in ("auto", "fd"):
+        r = fit(module, start, data, free, comm=COMM, sensitivities=method)
+        err = max(abs(r.estimates[n] / getattr(true, n) - 1) for n in free)
+        out[method] = {"fit_s": r.seconds, "forward_runs": r.forward_runs,
+                       "tangent_solves": r.tangent_solves, "iterations": r.iterations,
+                       "max_rel_error": err, "cost": r.cost,
+                       "methods": sorted(set(r.sensitivity_method.values()))}
+    return out
+
+
 def stretcher_fit(quick: bool) -> dict:
     true = stretcher.StretcherParams(params="table42-0.2s", h=0.4 if quick else 0.2, dt=0.05,
                                      k_cortex=135.0, eta1_cortex=60.0, eta2_cortex=8.0)
@@ -50,14 +63,7 @@ def stretcher_fit(quick: bool) -> dict:
     free = ["k_cortex", "eta1_cortex", "eta2_cortex"]
     start = dataclasses.replace(true, k_cortex=3 * 135.0, eta1_cortex=20.0, eta2_cortex=24.0)
     out = {"dofs": rec.simulation.num_dofs(), "points": len(data), "one_run_s": one_run}
-    for method in ("auto", "fd"):
-        r = fit(stretcher, start, data, free, comm=COMM, sensitivities=method)
-        err = max(abs(r.estimates[n] / getattr(true, n) - 1) for n in free)
-        out[method] = {"fit_s": r.seconds, "forward_runs": r.forward_runs,
-                       "tangent_solves": r.tangent_solves, "iterations": r.iterations,
-                       "max_rel_error": err, "cost": r.cost,
-                       "methods": sorted(set(r.sensitivity_method.values()))}
-    return out
+    return {**out, **_compare(stretcher, true, start, data, free)}
 
 
 def finite_strain_fit(quick: bool) -> dict:
@@ -72,14 +78,7 @@ def finite_strain_fit(quick: bool) -> dict:
     start = dataclasses.replace(true, k=0.3, eta1=2.0 / 3, eta2=6.0)
     out = {"dofs": rec.simulation.num_dofs(), "points": len(data),
            "max_strain": float(np.max(np.abs(data.y)))}
-    for method in ("auto", "fd"):
-        r = fit(block, start, data, free, comm=COMM, sensitivities=method)
-        err = max(abs(r.estimates[n] / getattr(true, n) - 1) for n in free)
-        out[method] = {"fit_s": r.seconds, "forward_runs": r.forward_runs,
-                       "tangent_solves": r.tangent_solves, "iterations": r.iterations,
-                       "max_rel_error": err, "cost": r.cost,
-                       "methods": sorted(set(r.sensitivity_method.values()))}
-    return out
+    return {**out, **_compare(block, true, start, data, free)}
 
 
 def _report(title: str, res: dict) -> None:

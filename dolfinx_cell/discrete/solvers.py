@@ -25,6 +25,17 @@ from ..errors import SolverError
 __all__ = ["Counters", "LinearSolver", "NewtonSolver", "SolverError", "lu_ksp", "lu_solver_type"]
 
 
+def _solve_into(ksp: Any, b: Any, x: Any, counters: Any) -> None:
+    """Solve with ``ksp``'s factorization for the right-hand side ``b`` into the Function
+    ``x`` (a tangent-linear step); a failed solve is a SolverError."""
+    ksp.solve(b, compat.petsc_vec(x))
+    reason = ksp.getConvergedReason()
+    if reason <= 0:
+        raise SolverError(f"linear solve failed: KSP converged reason {reason}")
+    x.x.scatter_forward()
+    counters.solves += 1
+
+
 @dataclass
 class Counters:
     """What a simulation has done so far (per rank; identical on every rank)."""
@@ -207,12 +218,7 @@ class LinearSolver:
     def solve_rhs(self, b: Any, x: Any) -> None:
         """Solve A x = b with the current factorization into the Function ``x`` (b as
         given: boundary rows set by the caller), e.g. a tangent-linear step."""
-        self.ksp.solve(b, compat.petsc_vec(x))
-        reason = self.ksp.getConvergedReason()
-        if reason <= 0:
-            raise SolverError(f"linear solve failed: KSP converged reason {reason}")
-        x.x.scatter_forward()
-        self.counters.solves += 1
+        _solve_into(self.ksp, b, x, self.counters)
 
     def solve(self) -> None:
         """Assemble what is stale, then solve ``a(u, v) = L(v)`` into ``u``."""
@@ -376,12 +382,7 @@ class NewtonSolver:
             self.ksp.setOperators(self.A)
             self.counters.factorizations += 1
             self._factored_at_u = True
-        self.ksp.solve(b, compat.petsc_vec(x))
-        reason = self.ksp.getConvergedReason()
-        if reason <= 0:
-            raise SolverError(f"linear solve failed: KSP converged reason {reason}")
-        x.x.scatter_forward()
-        self.counters.solves += 1
+        _solve_into(self.ksp, b, x, self.counters)
 
     def destroy(self) -> None:
         """Free the PETSc objects."""

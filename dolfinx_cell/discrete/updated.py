@@ -143,8 +143,3 @@ class UpdatedContactSimulation(ContactSimulation, UpdatedMeshSimulation):
     def _setup_contact(self) -> None:
         super()._setup_contact()
         self._X_ref = self._X.copy()
-
-    def _step_matrix(self) -> Any:
-        if not self.solver.matrix_current:
-            self.solver.assemble_matrix()
-        return self.solver.A

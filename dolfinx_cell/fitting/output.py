@@ -67,15 +67,13 @@ def _plot(path: Path, r: dict[str, Any]) -> None:
                      fmt="o", ms=3, color=f"C{k}", label=f"data{name}")
         top.plot([r["t"][i] for i in pick], [r["fitted"][i] for i in pick], "-",
                  color=f"C{k}", label=f"fit{name}")
+        bottom.plot([r["t"][i] for i in pick], [r["residuals"][i] for i in pick], "o", ms=3,
+                    color=f"C{k}")
     top.set_ylabel(r["observable"])
     names = [f"{k} = {v:.4g}" for k, v in r["estimates"].items()]
     top.set_title("\n".join(", ".join(names[i:i + 3]) for i in range(0, len(names), 3)),
                   fontsize=8)
     top.legend()
-    for k in sorted(set(curve)):
-        pick = [i for i, c in enumerate(curve) if c == k]
-        bottom.plot([r["t"][i] for i in pick], [r["residuals"][i] for i in pick], "o", ms=3,
-                    color=f"C{k}")
     bottom.axhline(0.0, color="k", lw=0.6)
     bottom.set_xlabel("t")
     bottom.set_ylabel("residual / σ" if r["sigma"] else "residual")
