@@ -216,6 +216,7 @@ def study(case: Case, quick: bool) -> dict[str, Any]:
 
 
 def main() -> list[dict[str, Any]]:
+    demo_support.quiet()
     quick = demo_support.quick()
     out = Path(os.environ.get("DOLFINX_CELL_OUT", "."))
     results = []

@@ -97,6 +97,7 @@ def per_step_iterations(quick: bool) -> dict:
 
 
 def main() -> None:
+    demo_support.quiet()
     quick = demo_support.quick()
     res = {"quick": quick,
            "newton_cost": [newton_iteration_cost(h) for h in ((0.5,) if quick else (0.5, 0.1,

@@ -116,6 +116,7 @@ def batch_time(folder: str) -> float:
 
 
 def main() -> None:
+    demo_support.quiet()
     if len(sys.argv) > 2 and sys.argv[1] == "--batch-only":
         s = batch_time(sys.argv[2])
         if COMM.rank == 0:

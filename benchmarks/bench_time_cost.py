@@ -136,6 +136,7 @@ def sphere_case(dt: float, h: float, degree: int = 2) -> dict:
 
 
 def main() -> None:
+    demo_support.quiet()
     quick = demo_support.quick()
     out = Path(os.environ.get("DOLFINX_CELL_OUT", "."))
     dts = [2.0, 1.0, 0.5] if quick else [4.0, 2.0, 1.0, 0.5, 0.25, 0.125]

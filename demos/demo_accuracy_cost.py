@@ -21,10 +21,11 @@ import time
 from mpi4py import MPI
 
 from dolfinx_cell import meshes
-from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.io import save_figure, write_csv
 from dolfinx_cell.scenes.sphere import SphereParams, run_sphere, sphere_scene
 
+quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_accuracy_cost", comm)
 NU = 0.49

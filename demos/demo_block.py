@@ -67,11 +67,12 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from dolfinx_cell.constitutive.kinematics import elastic_stress
-from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.discrete.factory import make_simulation
 from dolfinx_cell.io import save_figure, write_csv
 from dolfinx_cell.scenes.block import MODELS, BlockParams, block_scene, load_history, run_block
 
+quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_block", comm)
 t_end = 40.0 if quick() else 60.0

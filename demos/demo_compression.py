@@ -16,10 +16,11 @@
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.scenes import compression
 from dolfinx_cell.scenes.compression import CompressionParams
 
+quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_compression", comm)
 QUICK = quick()

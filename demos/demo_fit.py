@@ -25,12 +25,13 @@ import numpy as np
 from mpi4py import MPI
 
 from dolfinx_cell.cli import main as cli_main
-from dolfinx_cell.demo_support import out_dir, say
+from dolfinx_cell.demo_support import out_dir, quiet, say
 from dolfinx_cell.fitting import fit, read_csv
 from dolfinx_cell.io import write_text
 from dolfinx_cell.scene import TimeGrid
 from dolfinx_cell.scenes import block
 
+quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_fit", comm)
 true = block.BlockParams(model="kv", E=0.1, eta=2.0, t_off=30.0, t_end=60.0, dt=2.0)

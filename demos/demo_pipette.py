@@ -34,6 +34,7 @@ from mpi4py import MPI
 from dolfinx_cell import demo_support
 from dolfinx_cell.scenes.pipette import PipetteParams, ValidityStop, run_pipette
 
+demo_support.quiet()
 comm = MPI.COMM_WORLD
 quick = demo_support.quick()
 out = demo_support.out_dir("demo_pipette", comm)

@@ -20,13 +20,14 @@ from dataclasses import replace
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.errors import ValidityStop
 from dolfinx_cell.fitting import Data, fit
 from dolfinx_cell.fitting.output import finite
 from dolfinx_cell.io import write_json
 from dolfinx_cell.scenes import pipette
 
+quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_pipette_calibration", comm)
 EXP = {"disp": {25: 35.12, 50: 43.7, 75: 48.7}, "D": {25: 13.0, 50: 15.5, 75: 17.7}}

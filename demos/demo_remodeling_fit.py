@@ -26,13 +26,14 @@ import dataclasses
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.fitting import Data, fit_curves
 from dolfinx_cell.fitting.model import sample
 from dolfinx_cell.fitting.output import write_fit
 from dolfinx_cell.scene import TimeGrid
 from dolfinx_cell.scenes import stretcher
 
+quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_remodeling_fit", comm)
 QUICK = quick()

@@ -14,10 +14,11 @@
 # Runs as `python3 demos/demo_stretcher_convergence.py` from any folder, or under `mpirun -n 2`.
 
 # +
-from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.scenes.stretcher import StretcherParams, run_stretcher
 from dolfinx_cell.scenes.stretcher_study import summary
 
+quiet()
 folder = out_dir("stretcher_convergence")
 # -
 

@@ -18,7 +18,7 @@
 # instead of h = 0.1 R and Δt = 0.01 s.
 
 # +
-from dolfinx_cell.demo_support import out_dir
+from dolfinx_cell.demo_support import out_dir, quiet
 from dolfinx_cell.scenes.stretcher_study import (
     base_params,
     plot_sweep_with_profiles,
@@ -26,6 +26,7 @@ from dolfinx_cell.scenes.stretcher_study import (
     sweep,
 )
 
+quiet()
 folder = out_dir("stretcher_fig43")
 ALPHAS = (0.0, 1.0, 2.5, 5.0, 10.0)
 # -

@@ -13,7 +13,7 @@
 # run.
 
 # +
-from dolfinx_cell.demo_support import out_dir
+from dolfinx_cell.demo_support import out_dir, quiet
 from dolfinx_cell.scenes.stretcher_study import (
     base_params,
     plot_sweep_with_profiles,
@@ -21,6 +21,7 @@ from dolfinx_cell.scenes.stretcher_study import (
     sweep,
 )
 
+quiet()
 folder = out_dir("stretcher_fig44")
 FORMS = ("exp", "linear", "log")
 # -

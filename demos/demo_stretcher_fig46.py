@@ -17,9 +17,10 @@
 # run.
 
 # +
-from dolfinx_cell.demo_support import out_dir, say
+from dolfinx_cell.demo_support import out_dir, quiet, say
 from dolfinx_cell.scenes.stretcher_study import base_params, plot_curves, summary, sweep
 
+quiet()
 folder = out_dir("stretcher_fig46")
 CASES = (("table42-0.2s", 0.2), ("table43", 0.2), ("table42-2.5s", 2.5), ("table43", 2.5))
 # -

@@ -18,12 +18,13 @@ from dataclasses import replace
 
 from mpi4py import MPI
 
-from dolfinx_cell.demo_support import out_dir, quick, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.discrete.observables import AxisStrains
 from dolfinx_cell.discrete.problem import Simulation
 from dolfinx_cell.scenes.sphere import SphereParams, analytic_strains, sphere_scene
 from dolfinx_cell.scenes.stretcher_study import plot_curves, summary
 
+quiet()
 folder = out_dir("stretcher_fig47")
 NS = tuple(range(2, 25, 2))
 # Table 4.5 of the thesis: FE axial, FE perpendicular, analytical axial, analytical perp.

@@ -12,9 +12,10 @@
 # `CI=true` for a coarse, fast run.
 
 # +
-from dolfinx_cell.demo_support import out_dir, say
+from dolfinx_cell.demo_support import out_dir, quiet, say
 from dolfinx_cell.scenes.stretcher_study import base_params, plot_curves, summary, sweep
 
+quiet()
 folder = out_dir("stretcher_fig48")
 CORTEX = (0.10, 0.15, 0.20, 0.25)
 NS = (4, 8, 12, 16, 20, 24)

@@ -20,10 +20,11 @@
 # `DOLFINX_CELL_QUICK=1` or `CI=true` for a coarse, fast run.
 
 # +
-from dolfinx_cell.demo_support import out_dir, say
+from dolfinx_cell.demo_support import out_dir, quiet, say
 from dolfinx_cell.scenes.stretcher import run_stretcher
 from dolfinx_cell.scenes.stretcher_study import base_params, plot_vm_map, summary
 
+quiet()
 CASES = (("a_n24_cortex20", 24, 0.20), ("b_n4_cortex15", 4, 0.15))
 # -
 

@@ -19,14 +19,29 @@ Exit status and the one line on stderr (rank 0 only, never a traceback):
 ====  ==============================================  =====================================
  0    the run finished                                (a warning line if the model left
                                                       its range of validity)
- 1    a solve failed                                  ``dolfinx_cell: run failed: ...``
+ 1    a solve failed, or an error after a solve       ``dolfinx_cell: run failed: ...``
+      (a full disk: the partial files are kept)
  1    the run stopped: its model left its range        ``dolfinx_cell: stopped: ...`` (files
                                                       complete up to the stop)
- 2    bad input, before anything was solved           ``dolfinx_cell: error: ...``
+ 2    nothing was solved: bad input, an unusable      ``dolfinx_cell: error: ...``
+      output or working folder, or the folder in
+      use by another run of the scene
 130   interrupted by SIGINT (Ctrl-C)                  ``dolfinx_cell: interrupted by ...``
 143   interrupted by SIGTERM (Ctrl-C under mpirun)    ``dolfinx_cell: interrupted by ...``
 141   stdout closed early (``| head``)                nothing
 ====  ==============================================  =====================================
+
+The interrupt line says where the steps computed so far are (the ``.partial`` files), or
+that the run had completed and its files are complete (a signal that arrives while the
+files are written waits for them). Output never fails on an encoding: characters the
+terminal's encoding lacks are written as ``\\uXXXX``.
+
+Under ``mpiexec`` the exit status is ``mpiexec``'s own, not the ranks': Open MPI's
+``mpiexec`` (4.1 and 5.0 alike) sets its status to 1 in its own signal handler when it
+receives SIGINT or SIGTERM, before it forwards the signal and the ranks end with 130 or
+143, so an interrupted parallel run exits 1 and no rank can change that. Open MPI 4.1
+also kills the ranks 1 s after it forwards the signal, which may cut the stderr line
+(``--mca odls_base_sigkill_timeout 10`` gives them longer).
 """
 
 from __future__ import annotations
@@ -165,25 +180,35 @@ def parse_params(scene: str, argv: Sequence[str]) -> Any:
 
 def _quiet(verbose: bool) -> None:
     """Keep library logging (the JIT's compiler lines) at warning level; warnings as one
-    line each."""
-    import logging
-    import warnings
+    line each; ``--verbose`` or ``DOLFINX_CELL_VERBOSE=1`` keeps it all (the demos and
+    benchmarks share this: :func:`dolfinx_cell.logs.quiet`)."""
+    from .logs import quiet
 
-    if verbose:
-        return
-    logging.captureWarnings(False)
-    for h in logging.getLogger().handlers:
-        h.addFilter(lambda record: record.levelno >= logging.WARNING)
-
-    def one_line(message: Any, category: Any, *args: Any, **kwargs: Any) -> None:
-        _say(f"warning: {category.__name__}: {message}")
-
-    warnings.showwarning = one_line
+    quiet(verbose)
 
 
 FIT_VALUED = ("--data", "--batch", "--free", "--bounds", "--observable")
-#: the scenes with a time series to fit (their modules provide simulate and OBSERVABLES)
-FITTABLE = ("block", "stretcher", "pipette")
+
+
+def _fit_module(scene: str) -> Any | None:
+    """The scene's module if it can be fitted: it declares ``simulate`` and its
+    ``OBSERVABLES`` (:func:`dolfinx_cell.fitting.model.fittable`), else None."""
+    from .fitting.model import fittable
+
+    mod = _load(scene)
+    return mod if fittable(mod) else None
+
+
+def _fittable() -> list[str]:
+    """The scenes of :data:`SCENES` that can be fitted (each module is imported)."""
+    out = []
+    for scene in SCENES:
+        try:
+            if _fit_module(scene) is not None:
+                out.append(scene)
+        except UsageError:  # a scene that is not available
+            continue
+    return out
 
 
 def _fit_parser(scene: str, mod: Any) -> tuple[_Parser, list[str]]:
@@ -208,16 +233,24 @@ def _fit_parser(scene: str, mod: Any) -> tuple[_Parser, list[str]]:
 
 
 def _bounds(items: Sequence[str]) -> dict[str, tuple[float, float]]:
-    out = {}
+    """``--bounds NAME=LO:HI`` options as name -> (lo, hi); a name given twice is refused
+    (whether the values suit the parameter is the fit's check)."""
+    out: dict[str, tuple[float, float]] = {}
+    given: dict[str, str] = {}
     for item in items:
         name, _, span = item.partition("=")
         lo, sep, hi = span.partition(":")
+        name = name.strip()
         try:
-            if not (name.strip() and sep):
+            if not (name and sep):
                 raise ValueError
-            out[name.strip()] = (float(lo), float(hi))
+            bound = (float(lo), float(hi))
         except ValueError:
             raise UsageError(f"--bounds must be NAME=LO:HI, got {item!r}") from None
+        if name in out:
+            raise UsageError(f"--bounds given twice for {name} ({given[name]!r} and {item!r}); "
+                             "give one")
+        out[name], given[name] = bound, item
     return out
 
 
@@ -229,33 +262,35 @@ def run_fit(argv: Sequence[str]) -> dict:
     """
     from .fitting import fit, read_csv
     from .fitting.batch import fit_batch
+    from .fitting.model import free_parameters
     from .fitting.output import finite, write_batch, write_fit
     from .io import check_writable, report
 
-    fittable = FITTABLE
     if not argv or argv[0] in ("-h", "--help"):
         if _rank() == 0:
             print(f"usage: {PROG} fit <scene> --data FILE --free NAME[,NAME...] [options]\n"
-                  f"scenes: {', '.join(fittable)}; '{PROG} fit <scene> --help' lists the "
+                  f"scenes: {', '.join(_fittable())}; '{PROG} fit <scene> --help' lists the "
                   "options")
         raise SystemExit(0)
     scene = argv[0]
-    if scene not in FITTABLE:
-        raise UsageError(f"fit: scene {scene!r} cannot be fitted; one of: {', '.join(fittable)}")
-    mod = _load(scene)
-    if not hasattr(mod, "simulate"):
-        raise UsageError(f"fit: scene {scene!r} has no time series to fit; one of: "
-                         f"{', '.join(fittable)}")
+    mod = _fit_module(scene) if scene in SCENES else None
+    if mod is None:
+        why = "it declares no observables" if scene in SCENES else "no such scene"
+        raise UsageError(f"fit: scene {scene!r} cannot be fitted ({why}); one of: "
+                         f"{', '.join(_fittable())}")
     parser, valued = _fit_parser(scene, mod)
     args = parser.parse_args(_join_values(argv[1:], valued))
     params = params_from_namespace(mod.Params, args)
     free = [n.strip() for n in args.free.split(",") if n.strip()]
     bounds = _bounds(args.bounds)
+    free_parameters(params, free, bounds)  # names and bounds, before any file or solve
     if (args.data is None) == (args.batch is None):
         raise UsageError("fit needs exactly one of --data FILE and --batch DIR")
+    data = None if args.data is None else read_csv(args.data, args.observable,
+                                                   tuple(mod.OBSERVABLES))
     _quiet(args.verbose)
     folder = check_writable(args.out) if args.out is not None else None
-    if args.batch is not None:
+    if data is None:  # --batch
         rows = fit_batch(mod, params, args.batch, free, bounds, args.observable,
                          progress=args.progress)
         if folder is not None:
@@ -268,7 +303,6 @@ def run_fit(argv: Sequence[str]) -> dict:
                   "".join(f"\n  {r['file']}: {r['status']} {r['reason']}".rstrip()
                           for r in rows), flush=True)
         return result
-    data = read_csv(args.data, args.observable, tuple(mod.OBSERVABLES))
     from mpi4py import MPI
 
     # one curve: every forward run uses all ranks (a batch gives each rank its own fits)
@@ -324,18 +358,59 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     raise Interrupted(signum, f"interrupted by {signal.Signals(signum).name}")
 
 
+def _runs_started() -> int:
+    """Time loops started so far in this process (0 if the runner was never loaded)."""
+    runner = sys.modules.get("dolfinx_cell.runner")
+    return 0 if runner is None else int(runner.runs_started())
+
+
+def _safe_output() -> None:
+    """Never fail on an encoding: what stdout/stderr cannot encode is written as
+    ``\\uXXXX`` (a C or Latin-1 locale, ``PYTHONIOENCODING=ascii``)."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            try:
+                reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # a detached or closed stream
+                pass
+
+
+def _missing_folder() -> str:
+    """Why the working folder is unusable ("" if it is fine); MPI and PETSc would fail
+    on it with many lines, so it is checked before either is loaded."""
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        return "the current folder no longer exists (it was deleted); cd to an existing one"
+    except OSError as exc:
+        return f"the current folder cannot be read ({exc.strerror})"
+    return ""
+
+
+def _reason(exc: BaseException) -> str:
+    """One line for an error: an OSError's reason and file, else its message."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{exc.strerror}: '{exc.filename}'" if exc.filename else exc.strerror
+    return str(exc)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else argv
+    _safe_output()
+    missing = _missing_folder()
+    if missing:
+        if os.environ.get("OMPI_COMM_WORLD_RANK", os.environ.get("PMI_RANK", "0")) == "0":
+            print(f"{PROG}: error: {missing}", file=sys.stderr, flush=True)
+        return 2
     # PETSc's own signal handler would abort on SIGTERM/SIGPIPE; the package handles both
     os.environ["PETSC_OPTIONS"] = (os.environ.get("PETSC_OPTIONS", "")
                                    + " -no_signal_handler").strip()
     old = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    started = _runs_started()
     try:
         run(argv)
-    except (UsageError, ValueError) as exc:
-        _say(f"error: {exc}")
-        return 2
     except ValidityStop as stop:  # the model left its range: the files are complete
         _say(f"stopped: {stop}")
         return 1
@@ -346,13 +421,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except (Interrupted, KeyboardInterrupt) as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
-        what = str(exc) if isinstance(exc, Interrupted) else "interrupted by SIGINT"
-        _say(f"{what} (with --out, the steps computed so far are in the '.partial' files)")
+        _say(str(exc) if isinstance(exc, Interrupted) else "interrupted by SIGINT")
         return 128 + signum
     except BrokenPipeError:  # stdout closed early (| head): end quietly
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 128 + int(signal.SIGPIPE)
+    except (UsageError, ValueError, OSError) as exc:
+        if _runs_started() == started:  # nothing was solved: bad input or a bad folder
+            _say(f"error: {_reason(exc)}")
+            return 2
+        if os.environ.get("DOLFINX_CELL_DEBUG") == "1":
+            raise
+        _say(f"run failed: {_reason(exc)}")  # after a solve (a full disk, ...)
+        return 1
     finally:
         for s, h in old.items():
             signal.signal(s, h)

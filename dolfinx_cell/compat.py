@@ -8,21 +8,29 @@ module alone.
 The helpers cover: function spaces (Lagrange, vector Lagrange, mixed, quadrature),
 evaluation of UFL expressions at quadrature points and their scatter into quadrature
 functions, gmsh-to-mesh conversion, point evaluation, PETSc vector access, element
-interpolation points and the cell-to-dof map.
+interpolation points, the cell-to-dof map and the JIT cache folder.
+
+Importing this module prepares the JIT cache (:mod:`dolfinx_cell.jit`): a default cache
+folder that cannot be written is replaced by a temporary one, and FFCx's cache locks get
+owner records so that a compile interrupted by a signal does not block later runs.
 """
 
 from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import basix
 import dolfinx
+import dolfinx.jit
 import numpy as np
 import ufl
 from dolfinx import fem, geometry
 from mpi4py import MPI
+
+from . import jit
 
 __all__ = [
     "DOLFINX_VERSION",
@@ -38,6 +46,7 @@ __all__ = [
     "geometry_nodes",
     "gmsh_session",
     "interpolation_points",
+    "jit_cache_dir",
     "model_to_mesh",
     "num_cells_with_ghosts",
     "petsc_vec",
@@ -48,6 +57,37 @@ DOLFINX_VERSION: str = dolfinx.__version__
 _major_minor = tuple(int(p) for p in DOLFINX_VERSION.split(".")[:2])
 #: True on the dolfinx 0.5 API (Debian 12), False on 0.9 and later (Debian 13).
 LEGACY: bool = _major_minor < (0, 7)
+
+
+def _jit_defaults() -> dict:
+    """dolfinx's table of default JIT options: name -> (value, description)."""
+    if LEGACY:
+        return dolfinx.jit.DOLFINX_DEFAULT_JIT_PARAMETERS
+    return dolfinx.jit.DOLFINX_DEFAULT_JIT_OPTIONS
+
+
+def jit_cache_dir() -> Path:
+    """The folder compiled forms and expressions go to (options files included).
+
+    ``$XDG_CACHE_HOME/fenics`` (default ``~/.cache/fenics``) unless a
+    ``dolfinx_jit_parameters.json``/``dolfinx_jit_options.json`` names another, or a
+    temporary folder when that one cannot be written (see :func:`dolfinx_cell.jit.plan_cache`).
+    """
+    options = dolfinx.jit.get_parameters() if LEGACY else dolfinx.jit.get_options()
+    return Path(options["cache_dir"])
+
+
+def _prepare_jit_cache() -> None:
+    """Replace an unwritable default cache folder; guard FFCx's cache locks (once)."""
+    defaults = _jit_defaults()
+    value, doc = defaults["cache_dir"]
+    plan = jit.plan_cache(Path(str(value)))
+    if plan.folder is not None and plan.folder != plan.wanted:
+        defaults["cache_dir"] = (plan.folder, doc)
+    jit.install(plan)
+
+
+_prepare_jit_cache()
 
 
 def _cell_name(mesh: Any) -> str:
@@ -187,7 +227,23 @@ def gmsh_session() -> Iterator[Any]:
 
     gmsh 4.8 (Debian 12) has no ``isInitialized`` and no ``interruptible`` option, so
     this helper initialises unconditionally unless a newer gmsh says it already is.
+
+    The SIGINT handler in force stays in force through the block: gmsh 4.8 resets SIGINT to
+    the default (the process dies at once, with no message and no cleanup) when it is first
+    imported, and restores the handler of that first import in ``finalize``; gmsh 4.13
+    does the same unless ``interruptible=False``. A signal during meshing is therefore
+    handled like one at any other time, once gmsh returns (seconds at the mesh limit).
     """
+    import signal
+    import threading
+
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.getsignal(signal.SIGINT) if main else None
+
+    def keep_handler() -> None:
+        if handler is not None and signal.getsignal(signal.SIGINT) is not handler:
+            signal.signal(signal.SIGINT, handler)
+
     import gmsh
 
     already = bool(gmsh.isInitialized()) if hasattr(gmsh, "isInitialized") else False
@@ -196,12 +252,14 @@ def gmsh_session() -> Iterator[Any]:
             gmsh.initialize(interruptible=False)
         except TypeError:
             gmsh.initialize()
+    keep_handler()
     gmsh.option.setNumber("General.Terminal", 0)
     try:
         yield gmsh
     finally:
         if not already:
             gmsh.finalize()
+        keep_handler()
 
 
 def petsc_vec(u: Any) -> Any:

@@ -8,6 +8,9 @@ sweeps), so that CI, ``make run`` and a user at the terminal all mean the same t
 
 Outputs go to ``$DOLFINX_CELL_OUT/<name>`` (default root ``results``), created and checked
 for writability before anything is computed. :func:`say` prints on rank 0 only.
+:func:`quiet`, called by every demo and benchmark first, keeps them as quiet as the CLI:
+no compiler lines (``--verbose`` among the arguments or ``DOLFINX_CELL_VERBOSE=1`` shows
+them), warnings in one line.
 
 The module is import-light: it loads mpi4py, and dolfinx only when a folder is checked.
 """
@@ -15,12 +18,13 @@ The module is import-light: it loads mpi4py, and dolfinx only when a folder is c
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
 from mpi4py import MPI
 
-__all__ = ["CI_ENV", "OUT_ENV", "QUICK_ENV", "out_dir", "quick", "say"]
+__all__ = ["CI_ENV", "OUT_ENV", "QUICK_ENV", "out_dir", "quick", "quiet", "say"]
 
 #: Environment variable of the quick-run switch (any value but "" or "0" turns it on).
 QUICK_ENV = "DOLFINX_CELL_QUICK"
@@ -71,3 +75,18 @@ def say(*args: Any, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
     """
     if comm.rank == 0:
         print(*args, flush=True)
+
+
+def quiet() -> bool:
+    """As quiet as the CLI: the JIT's compiler lines and library INFO records hidden,
+    warnings one line each (see :func:`dolfinx_cell.logs.quiet`).
+
+    ``--verbose`` among the script's arguments or ``DOLFINX_CELL_VERBOSE`` set to anything
+    but ``""``/``"0"`` keeps everything.
+
+    Returns:
+        Whether the output is now quiet.
+    """
+    from .logs import quiet as quiet_logging
+
+    return quiet_logging("--verbose" in sys.argv[1:])

@@ -8,13 +8,15 @@ the numerics, so that no scene writes its own loop:
 * the output folder and its target names are checked before the mesh is built;
 * XDMF fields (displacement, plus the scene's named fields) at the scene's output times,
   flushed as they go (:class:`~dolfinx_cell.io.XDMFWriter`);
-* ``<scene>.csv`` (one row per observation) and ``<scene>.json`` (the summary, the
-  counters and the ``stopped`` reason), written atomically at the end, and also after a
-  failure, an interrupt or a validity stop, so that a crash keeps what was computed;
+* ``<scene>.csv`` (one row per observation) and ``<scene>.json`` (the summary, the mesh
+  as built, the counters and the ``stopped`` reason), written atomically at the end, and
+  also after a failure, an interrupt or a validity stop, so that a crash keeps what was
+  computed;
   which names a run's files get, and how an earlier run's files are settled, is the rule
   of :mod:`dolfinx_cell.io.runfiles`;
 * SIGINT/SIGTERM end the run between two steps on every rank
-  (:mod:`dolfinx_cell.io.interrupts`), with the files as after a failure;
+  (:mod:`dolfinx_cell.io.interrupts`), with the files as after a failure; one that
+  arrives while the files are written waits until the set is out;
 * every observed number is checked to be finite (a non-finite one is a
   :class:`~dolfinx_cell.errors.SolverError` naming it and the time);
 * progress on stderr (rank 0) with ``Outputs.progress`` or ``DOLFINX_CELL_PROGRESS=1``.
@@ -45,7 +47,7 @@ from . import PROGRESS_ENV
 from .errors import Interrupted, SolverError, ValidityStop
 from .io.interrupts import DeferredSignals
 
-__all__ = ["Observer", "Record", "rerun", "reusable_body", "run"]
+__all__ = ["Observer", "Record", "rerun", "reusable_body", "run", "runs_started"]
 
 #: observer(sim) -> row of scalars (optional methods ``start(sim)`` and ``stop(row)``)
 Observer = Callable[[Any], Mapping[str, Any]]
@@ -117,6 +119,18 @@ class _Progress:
                   f"({elapsed:.1f} s)", file=sys.stderr, flush=True)
 
 
+_RUNS = 0  # time loops started in this process (see runs_started)
+
+
+def runs_started() -> int:
+    """How many runs have started their time loop in this process.
+
+    The command line compares it before and after a failure: an error raised before any
+    time loop started is bad input (nothing was solved), one raised after is a failed run.
+    """
+    return _RUNS
+
+
 def run(
     scene: Any,
     observers: Sequence[Observer] = (),
@@ -134,20 +148,27 @@ def run(
     Args:
         scene: the experiment (validated when it was built).
         observers: callables ``obs(sim) -> dict`` whose rows are merged, ``t`` first.
-        out: output folder (None: write nothing); checked before anything is built.
+        out: output folder (None: write nothing); checked, and locked for the scene, before
+            anything is built (:class:`~dolfinx_cell.io.runfiles.RunFiles`).
         comm: MPI communicator.
         fields: extra XDMF fields by name (the displacement is always written).
         summarize: builds the summary (``Record.summary``, written as ``<scene>.json``)
-            from the record; default: the columns. ``counters`` and ``stopped`` are added.
+            from the record; default: the columns. ``mesh`` (cells, dofs, smallest and
+            largest cell as built), ``counters`` and ``stopped`` are added.
         finish: ``finish(record, folder, stem)`` writes the scene's figures, named from
-            ``stem`` (``<scene>`` or ``<scene>.partial``); also called after a failure.
+            ``stem`` (``<scene>`` or ``<scene>.partial``), into ``folder`` (a staging
+            folder, published with the rest of the set); also called after a failure.
         body: a prebuilt :class:`~dolfinx_cell.meshes.TaggedMesh` to reuse.
         simulation: an already built simulation of ``scene`` to march instead.
 
     Raises:
         Whatever the solve raised (a :class:`~dolfinx_cell.errors.SolverError`, an
         interrupt), after the files of what was computed have been written with
-        ``stopped`` set. A :class:`ValidityStop` is not raised: the record says it.
+        ``stopped`` set; :class:`~dolfinx_cell.io.OutputError` if the files could not be
+        written (the partial set is then written if it can be); an
+        :class:`~dolfinx_cell.errors.Interrupted` received while the complete set was
+        being written, once it is written. A :class:`ValidityStop` is not raised: the
+        record says it.
     """
     from . import io
     from .discrete.factory import simulation_class
@@ -157,21 +178,38 @@ def run(
     files = None
     if out is not None:
         files = RunFiles(io.check_writable(out, comm), scene.name, comm)
+    try:
+        build = (lambda: simulation) if cls is None else (lambda: cls(scene, comm, body))
+        return _march(scene, observers, comm, files, build, fields, summarize, finish)
+    finally:
+        if files is not None:
+            files.close()
+
+
+def _march(scene: Any, observers: Sequence[Observer], comm: MPI.Comm, files: Any,
+           build: Callable[[], Any], fields: FieldMap | None,
+           summarize: Callable[[Record], dict[str, Any]] | None,
+           finish: Callable[[Record, Path, str], None] | None) -> Record:
+    """:func:`run` once its files are settled: build, march, write (see there)."""
+    global _RUNS
+    from . import io
+
     t_start = _time.perf_counter()
-    sim = simulation if cls is None else cls(scene, comm, body)
+    sim = build()
     rec = Record(scene.name, simulation=sim)
+    mesh = _mesh_report(scene, sim)  # the mesh as built, before an updated mesh moves
     for obs in observers:
         start = getattr(obs, "start", None)
         if start is not None:
             start(sim)
     outputs = scene.outputs
-    xw = files.xdmf(sim.mesh) if files is not None and outputs.xdmf else None
     dt = scene.time.dt if scene.time is not None else 1.0
     tol = 1e-9 * dt
     times = None if outputs.xdmf_times is None else sorted(set(outputs.xdmf_times))
     written: set[float] = set()
     progress = _Progress(sim, outputs.progress or os.environ.get(PROGRESS_ENV) == "1")
     signals = DeferredSignals(comm)
+    xw: Any = None
 
     def callback(s: Any) -> None:
         row: dict[str, Any] = {"t": float(s.t)}
@@ -193,17 +231,17 @@ def run(
 
     def write(complete: bool) -> None:
         rec.wall_time = comm.allreduce(_time.perf_counter() - t_start, op=MPI.MAX)
-        if xw is not None:
-            if complete:
-                xw.close()
-            else:
-                xw.abandon()
+        if xw is not None and not complete:
+            xw.abandon()
         try:
             summary = dict(summarize(rec)) if summarize is not None else rec.columns()
+            if not complete:
+                io.to_json(summary)
         except Exception:
             if complete:
                 raise
             summary = rec.columns()  # a failed run: what was recorded, as it is
+        summary.setdefault("mesh", mesh)
         summary.setdefault("counters", sim.counters.as_dict())
         summary.setdefault("time_stepping", sim.time_stepping())
         summary["stopped"] = rec.stopped
@@ -213,22 +251,39 @@ def run(
                 lambda folder, stem: finish(rec, folder, stem))
             files.write(summary, rec.rows, complete, figures)
 
-    try:
-        with signals:
+    def write_partial() -> str:
+        """Write the partial set; a note on where it is (or why it is not) for a message."""
+        if files is None:
+            return ""
+        try:
+            write(complete=False)
+        except Exception as exc:  # a full disk: the failure on its way says the rest
+            return f"; its files could not be written ({' '.join(str(exc).split())})"
+        note = f" (without figures: {files.figures_failed})" if files.figures_failed else ""
+        return f"; the steps computed so far are in '{files.folder / files.stem}.partial.*'{note}"
+
+    with signals:  # also through the writing of the files: a set is written whole
+        xw = files.xdmf(sim.mesh) if files is not None and outputs.xdmf else None
+        _RUNS += 1
+        try:
             sim.run(callback)
-    except ValidityStop as stop:
-        rec.stopped = str(stop)
-        write(complete=True)
-        return rec
-    except Interrupted as exc:
-        rec.stopped = str(exc)
-        write(complete=False)
-        raise
-    except BaseException as exc:
-        rec.stopped = f"failed at t={float(sim.t):.6g}: {' '.join(str(exc).split())}"
-        write(complete=False)
-        raise
-    write(complete=True)
+        except ValidityStop as stop:
+            rec.stopped = str(stop)
+        except Interrupted as exc:
+            rec.stopped = str(exc)
+            raise Interrupted(exc.signum, f"{exc}{write_partial()}") from None
+        except BaseException as exc:
+            rec.stopped = f"failed at t={float(sim.t):.6g}: {' '.join(str(exc).split())}"
+            write_partial()
+            raise
+        try:
+            write(complete=True)
+        except BaseException as exc:
+            rec.stopped = f"failed writing its files: {' '.join(str(exc).split())}"
+            write_partial()
+            raise
+        where = "" if files is None else f" in '{files.folder}'"
+        signals.raise_pending(f"after the run completed; its files{where} are complete")
     return rec
 
 
@@ -248,6 +303,16 @@ def reusable_body(scene: Any, previous: Any) -> Any:
     if previous is None or previous.scene.geometry != scene.geometry:
         return None
     return previous.body
+
+
+def _mesh_report(scene: Any, sim: Any) -> dict[str, Any]:
+    """What ``<scene>.json`` says of the mesh: its cells, dofs and smallest and largest
+    cell as built (:func:`~dolfinx_cell.meshes.measure`), so the sizes asked for never
+    stand alone."""
+    from . import meshes
+
+    g = scene.geometry
+    return {**meshes.measure(sim.body, g.kind, g.mesh, **g.size), "dofs": sim.num_dofs()}
 
 
 def _check_finite(row: dict[str, Any]) -> None:

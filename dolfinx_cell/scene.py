@@ -105,7 +105,15 @@ class TimeGrid:
     **Adaptive** (``rtol`` set): the step length is chosen by an error controller
     (:mod:`dolfinx_cell.discrete.stepping`) so that each step's estimated error in the displacement
     stays below ``atol + rtol·max|u|``; ``dt`` is then the first step, at t = 0 and after
-    every jump, and the base of the ladder of step lengths dt·2^{k/2}.
+    every jump, and the base of the ladder of step lengths dt·2^{k/2}. With
+    ``transient_fraction`` f set (as :meth:`make` does), the first step is at most f times
+    the response's shortest time scale τ (the material's shortest relaxation or
+    retardation time, the shortest rise of a load, wall or parameter history;
+    :func:`~dolfinx_cell.discrete.stepping.shortest_time_scale`), see :meth:`first_step`:
+    a step doubling estimate cannot see a transient that both of its solves step over,
+    so a long run would otherwise skip the transient (its grid values right, its curve
+    unresolved). From there the steps grow at most ×2 per pair, so a creep curve is
+    resolved in log time.
 
     **Frozen** (``times`` set): exactly these instants (plus the zero-length steps at
     jumps), e.g. the grid an adaptive run chose (:meth:`frozen`), so that runs with
@@ -118,26 +126,60 @@ class TimeGrid:
     grade_ratio: float = 2.0  # growth factor of consecutive sub-steps (>= 1, smallest first)
     rtol: float | None = None  # adaptive: relative tolerance on the displacement (None: fixed)
     atol: float = 0.0  # adaptive: absolute tolerance on the displacement (length units)
-    dt_min: float | None = None  # adaptive: smallest step before the run fails (None: 1e-12 t_end)
+    dt_min: float | None = None  # adaptive: smallest step before the run fails (None: step_limit)
     dt_max: float | None = None  # adaptive: largest step (None: t_end / 10)
     times: tuple[float, ...] | None = None  # frozen: the instants to visit (0 and t_end included)
     stops: tuple[float, ...] = ()  # adaptive: more times to land on (breakpoints are already)
+    # adaptive: the first step is at most this fraction of the response's shortest time
+    # scale (None: dt as given); see first_step
+    transient_fraction: float | None = None
 
     #: the first step of an adaptive grid made by :meth:`make`, as a fraction of t_end
     FIRST_STEP = 1e-4
+    #: the ``transient_fraction`` of a grid made by :meth:`make`: the first step is at most
+    #: a twentieth of the shortest time scale (every default scene's FIRST_STEP·t_end is
+    #: shorter, so their steps are unchanged)
+    TRANSIENT_FRACTION = 0.05
+    #: the first step is never shorter than this many ``dt_min`` when that is given
+    #: (room for rejections)
+    FIRST_STEP_FLOOR = 16.0
 
     @classmethod
     def make(cls, t_end: float, dt: float | None, rtol: float | None,
              stops: tuple[float, ...] = ()) -> TimeGrid:
         """The grid of a scene's parameters: fixed steps of ``dt`` when it is given, else
-        adaptive steps at ``rtol`` starting from ``FIRST_STEP·t_end`` and landing on
-        ``stops`` (e.g. the times of a map or of the output fields)."""
+        adaptive steps at ``rtol`` starting from ``FIRST_STEP·t_end`` or
+        ``TRANSIENT_FRACTION`` of the shortest time scale, whichever is shorter, and
+        landing on ``stops`` (e.g. the times of a map or of the output fields)."""
         if dt is not None:
             return cls(t_end, dt)
         if rtol is None:
             raise ValueError("give dt (fixed steps) or rtol (adaptive steps), got neither")
         return cls(t_end, cls.FIRST_STEP * t_end, rtol=rtol,
-                   stops=tuple(sorted({float(t) for t in stops if 0.0 < t < t_end})))
+                   stops=tuple(sorted({float(t) for t in stops if 0.0 < t < t_end})),
+                   transient_fraction=cls.TRANSIENT_FRACTION)
+
+    def first_step(self, time_scale: float | None) -> float:
+        """The adaptive first step (at t = 0 and after each jump), the base of the ladder.
+
+        ``dt``, or ``transient_fraction · time_scale`` where that is shorter, but never
+        below ``FIRST_STEP_FLOOR · dt_min`` when ``dt_min`` is given (nor above ``dt``).
+
+        Args:
+            time_scale: the response's shortest time scale (None or non-positive: none
+                known, e.g. an elastic law under step loads).
+        """
+        f = self.transient_fraction
+        if f is None or time_scale is None or not (math.isfinite(time_scale) and time_scale > 0):
+            return self.dt
+        low = self.FIRST_STEP_FLOOR * self.dt_min if self.dt_min is not None else 0.0
+        return min(self.dt, max(f * time_scale, low))
+
+    def step_limit(self, first: float) -> float:
+        """The shortest step before an adaptive run fails, for the first step ``first``:
+        ``dt_min``, or by default 1e-12 t_end, or 1e-6 ``first`` where that is shorter
+        (a first step shortened for a fast transient keeps its room for rejections)."""
+        return self.dt_min if self.dt_min is not None else min(1e-12 * self.t_end, 1e-6 * first)
 
     @property
     def adaptive(self) -> bool:
@@ -181,6 +223,9 @@ class TimeGrid:
             raise ValueError(f"grade_ratio must be a finite number >= 1, got grade_ratio={r!r}")
         if self.adaptive:
             self._validate_adaptive()
+        elif self.transient_fraction is not None:
+            raise ValueError(f"transient_fraction={self.transient_fraction!r} sets the first "
+                             "step of adaptive steps and needs rtol")
         elif self.times is not None:
             self._validate_times()
         else:
@@ -201,6 +246,11 @@ class TimeGrid:
         if not (math.isfinite(hi) and self.dt <= hi <= self.t_end):
             raise ValueError(f"dt_max must lie in [dt={self.dt:g}, t_end={self.t_end:g}], "
                              f"got dt_max={hi:g}")
+        f = self.transient_fraction
+        if f is not None and (isinstance(f, bool) or not isinstance(f, (int, float))
+                              or not 0 < f <= 1):
+            raise ValueError(f"transient_fraction must lie in (0, 1] or be None, got "
+                             f"transient_fraction={f!r}")
         if self.grade_after_jumps or self.times is not None:
             raise ValueError("rtol (adaptive steps) excludes grade_after_jumps and times, got "
                              f"grade_after_jumps={self.grade_after_jumps}, times={self.times}")

@@ -11,8 +11,8 @@ import math
 import numbers
 
 __all__ = ["DEGREE_MAX", "MAGNITUDE_MAX", "MAGNITUDE_MIN", "N_MAX", "RTOL_DEFAULT", "check_even_n",
-           "check_finite", "check_int", "check_magnitudes", "check_nu", "check_positive",
-           "check_steps", "check_unused"]
+           "check_finite", "check_int", "check_magnitudes", "check_mesh_cells", "check_nu",
+           "check_positive", "check_steps", "check_unused"]
 
 
 #: the largest load exponent n of σ0 cosⁿθ (beyond it the load is a point force in effect)
@@ -37,6 +37,31 @@ def check_steps(dt: object, rtol: object, dt_max: float, where: str = "") -> Non
     if dt is not None and rtol != RTOL_DEFAULT:
         raise ValueError(f"rtol={rtol:g} has no effect with a fixed dt={dt:g} (give one of "
                          "them: dt for fixed steps, rtol for adaptive steps)")
+
+
+def check_mesh_cells(kind: str, h: float, h_surface: float | None = None,
+                     refine_width: float = 0.3, **geometry: float) -> float:
+    """Refuse a scene's mesh sizes whose estimated cell count exceeds the mesh limit.
+
+    Call it after ``h`` and ``h_surface`` have been checked to be sizes. The limit and the
+    estimate are those of :mod:`dolfinx_cell.meshes.sizes` (``MAX_CELLS``, overridden by
+    the environment variable ``DOLFINX_CELL_MAX_CELLS``), so a run is refused in one line
+    before anything is meshed, and every allowed mesh is built in seconds.
+
+    Args:
+        kind: the scene's mesh builder (``quarter_disk``, ``half_disk``, ``rectangle``).
+        h, h_surface: the scene's interior and surface sizes (None: no refinement);
+        refine_width: the width of the refined band; all three as fractions of the
+            scene's length R (the radius, or the block's width).
+        geometry: the body in units of R (default: ``radius=1``).
+
+    Returns:
+        The estimated number of cells.
+    """
+    from .meshes.sizes import check_cells
+
+    return check_cells(kind, geometry or {"radius": 1.0}, h, h_surface, refine_width,
+                       shown={"h": h, "h_surface": h_surface})
 
 
 def check_even_n(n: object, name: str = "n") -> int:

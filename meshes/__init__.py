@@ -8,6 +8,11 @@ Builders:
     * :func:`quarter_disk` — a sphere with both symmetries (axis r = 0, equator z = 0);
     * :func:`half_disk` — a sphere with only the axis symmetry;
     * :func:`rectangle` — a cylinder section, for the block benchmark.
+
+Every builder first refuses a size whose estimated cell count exceeds the limit of
+:mod:`.sizes` (``MAX_CELLS``, which each scene's parameters also check when they are made),
+and :func:`measure` reports the mesh that was built: its cells and its smallest and
+largest cell.
 """
 
 from __future__ import annotations
@@ -18,7 +23,11 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-__all__ = ["MeshSpec", "TaggedMesh", "build", "half_disk", "quarter_disk", "rectangle"]
+from .sizes import MAX_CELLS, MAX_CELLS_ENV, check_cells, estimate_cells, max_cells
+
+__all__ = ["MAX_CELLS", "MAX_CELLS_ENV", "MeshSpec", "TaggedMesh", "build", "check_cells",
+           "estimate_cells", "half_disk", "max_cells", "measure", "quarter_disk", "rectangle",
+           "reference_length"]
 
 
 @dataclass(frozen=True)
@@ -65,15 +74,48 @@ class TaggedMesh:
     regions: dict[str, int] = field(default_factory=dict)  # region name -> tag
 
 
-def _finish(gmsh: Any, spec: MeshSpec, surface_curves: list[int]) -> None:
+@dataclass(frozen=True)
+class _Surface:
+    """The refined surface: its curves and its exact distance as a gmsh formula in x, y."""
+
+    curves: list[int]
+    distance: str
+
+
+#: a ``Distance`` field samples each curve at this many points (what every documented
+#: result was meshed with)
+SAMPLES = 200
+
+
+def _distance_field(gmsh: Any, spec: MeshSpec, surface: _Surface) -> int:
+    """The field of the distance to the refined surface.
+
+    A ``Distance`` field measures it to :data:`SAMPLES` points per curve, so it errs by up
+    to half their spacing δ between them and the size there by b δ / 2 (b: the size's
+    growth rate): where that exceeds h_surface / 10 the surface edges came out too long
+    (up to 18 times h_surface, at h_surface = 3e-4 R). There the exact distance (a
+    ``MathEval`` field, also faster than more samples) is used instead.
+    """
+    field_ = gmsh.model.mesh.field
+    length = max(gmsh.model.occ.getMass(1, c) for c in surface.curves)
+    growth = (spec.h - spec.h_surface) / spec.refine_width  # type: ignore[operator]
+    if growth * 0.5 * length / SAMPLES <= 0.1 * spec.h_surface:  # type: ignore[operator]
+        dist = field_.add("Distance")
+        field_.setNumbers(dist, "CurvesList", surface.curves)
+        field_.setNumber(dist, "NumPointsPerCurve", SAMPLES)
+    else:
+        dist = field_.add("MathEval")
+        field_.setString(dist, "F", surface.distance)
+    return dist
+
+
+def _finish(gmsh: Any, spec: MeshSpec, surface: _Surface) -> None:
     """Size fields, meshing and element order (rank 0, model already tagged)."""
     gmsh.option.setNumber("Mesh.CharacteristicLengthMax", spec.h)
     gmsh.option.setNumber("Mesh.CharacteristicLengthFromPoints", 0)
     gmsh.option.setNumber("Mesh.CharacteristicLengthExtendFromBoundary", 0)
-    if spec.h_surface is not None and spec.h_surface < spec.h and surface_curves:
-        dist = gmsh.model.mesh.field.add("Distance")
-        gmsh.model.mesh.field.setNumbers(dist, "CurvesList", surface_curves)
-        gmsh.model.mesh.field.setNumber(dist, "NumPointsPerCurve", 200)
+    if spec.h_surface is not None and spec.h_surface < spec.h and surface.curves:
+        dist = _distance_field(gmsh, spec, surface)
         thr = gmsh.model.mesh.field.add("Threshold")
         gmsh.model.mesh.field.setNumber(thr, "InField", dist)
         gmsh.model.mesh.field.setNumber(thr, "SizeMin", spec.h_surface)
@@ -88,7 +130,7 @@ def _finish(gmsh: Any, spec: MeshSpec, surface_curves: list[int]) -> None:
 
 
 def _run(comm: MPI.Comm, spec: MeshSpec, make: Any) -> TaggedMesh:
-    """Run ``make(gmsh) -> (facets, regions, surface_curves)`` on rank 0 and distribute."""
+    """Run ``make(gmsh) -> (facets, regions, surface)`` on rank 0 and distribute."""
     from dolfinx_cell import compat
 
     facets: dict[str, int] = {}
@@ -96,8 +138,8 @@ def _run(comm: MPI.Comm, spec: MeshSpec, make: Any) -> TaggedMesh:
     with compat.gmsh_session() as gmsh:
         if comm.rank == 0:
             gmsh.model.add("dolfinx_cell")
-            facets, regions, curves = make(gmsh)
-            _finish(gmsh, spec, curves)
+            facets, regions, surface = make(gmsh)
+            _finish(gmsh, spec, surface)
         facets, regions = comm.bcast((facets, regions), root=0)
         mesh, ct, ft = compat.model_to_mesh(gmsh.model, comm, 0, gdim=2)
         if comm.rank == 0:
@@ -161,7 +203,7 @@ def _classify(gmsh: Any, R: float, radii: list[float], quarter: bool):
         gmsh.model.addPhysicalGroup(1, curves[name], tag)
         gmsh.model.setPhysicalName(1, tag, name)
     surf = [t for k, v in curves.items() if k.startswith("surface") for t in v]
-    return facets, regions, surf
+    return facets, regions, _Surface(surf, f"{R!r} - Sqrt(x^2 + y^2)")
 
 
 def _on_outer(gmsh: Any, tag: int, R: float) -> bool:
@@ -172,8 +214,14 @@ def _on_outer(gmsh: Any, tag: int, R: float) -> bool:
     return all(abs(math.hypot(pts[3 * i], pts[3 * i + 1]) - R) < 1e-8 * R for i in range(3))
 
 
+def _check(kind: str, spec: MeshSpec, **geometry: float) -> None:
+    """Refuse a spec whose estimated cell count exceeds the limit (before any meshing)."""
+    check_cells(kind, geometry, spec.h, spec.h_surface, spec.refine_width)
+
+
 def _disk(comm: MPI.Comm, radius: float, spec: MeshSpec, quarter: bool) -> TaggedMesh:
     spec.validate(radius)
+    _check("quarter_disk" if quarter else "half_disk", spec, radius=radius)
     radii = sorted(spec.interfaces)
 
     def make(gmsh: Any):
@@ -209,6 +257,7 @@ def rectangle(
     Boundaries: ``axis`` (r = 0), ``bottom`` (z = 0), ``right`` (r = width), ``top``.
     """
     spec.validate(min(width, height))
+    _check("rectangle", spec, width=width, height=height)
 
     def make(gmsh: Any):
         occ = gmsh.model.occ
@@ -227,7 +276,7 @@ def rectangle(
         surf = [t for _, t in gmsh.model.getEntities(2)]
         gmsh.model.addPhysicalGroup(2, surf, 1)
         gmsh.model.setPhysicalName(2, 1, "cell")
-        return facets, {"cell": 1}, found["top"]
+        return facets, {"cell": 1}, _Surface(found["top"], f"{height!r} - y")
 
     return _run(comm, spec, make)
 
@@ -240,3 +289,36 @@ def build(kind: str, comm: MPI.Comm, spec: MeshSpec, **geometry: float) -> Tagge
     if kind not in builders:
         raise ValueError(f"mesh kind must be one of {sorted(builders)}, got kind={kind!r}")
     return builders[kind](comm, spec=spec, **geometry)
+
+
+def reference_length(kind: str, **geometry: float) -> float:
+    """The length the scenes' mesh sizes are fractions of: the radius, or the width."""
+    return float(geometry["radius"] if kind in ("quarter_disk", "half_disk")
+                 else geometry["width"])
+
+
+def measure(tagged: TaggedMesh, kind: str, spec: MeshSpec, **geometry: float) -> dict[str, Any]:
+    """The mesh as built (collective): what a summary reports next to the sizes asked for.
+
+    A cell's size is its longest edge (between its vertices). Sizes are fractions of
+    :func:`reference_length`, as the scenes' ``h`` and ``h_surface`` are.
+
+    Returns:
+        ``cells`` (global count), ``cells_estimated`` (the estimate the limit is checked
+        on), ``h_min`` and ``h_max`` (the smallest and the largest cell).
+    """
+    from dolfinx_cell import compat
+
+    msh = tagged.mesh
+    comm = msh.comm
+    n = msh.topology.index_map(msh.topology.dim).size_local
+    x = msh.geometry.x[:, :2]
+    corners = x[compat.geometry_nodes(msh)[:n, :3]]  # (n, 3, 2): vertices come first
+    edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
+    length = reference_length(kind, **geometry)
+    lo = comm.allreduce(float(edges.min()) if n else np.inf, op=MPI.MIN)
+    hi = comm.allreduce(float(edges.max()) if n else 0.0, op=MPI.MAX)
+    return {"cells": int(comm.allreduce(n, op=MPI.SUM)),
+            "cells_estimated": round(estimate_cells(kind, geometry, spec.h, spec.h_surface,
+                                                    spec.refine_width)),
+            "h_min": lo / length, "h_max": hi / length}

@@ -76,7 +76,7 @@ def test_fewer_steps_than_uniform_at_equal_error():
     assert uni["max_rel_error"] > ad["max_rel_error"]
 
 
-def test_rejected_steps_leave_no_trace():
+def test_rejected_steps_leave_no_trace(roundoff_tol):
     """A first step far too long is rejected; the run then equals its own accepted grid
     replayed as a frozen grid (no rejection there) to round-off: the rejected attempts
     and the companion steps restored displacements, internal variables and step lengths."""
@@ -88,8 +88,17 @@ def test_rejected_steps_leave_no_trace():
     assert replay.summary["time_stepping"]["mode"] == "frozen"
     np.testing.assert_array_equal(rec.column("t"), replay.column("t"))
     scale = np.max(np.abs(rec.column("strain_zz")))
+    # Round-off (tests/README.md): the runs share the instants but not every step length.
+    # Simulation.step reuses a known length within 8 ε t, and the two runs meet the lengths
+    # in different orders (0.0625 against 0.062499999999999986 in the Newmark test below).
+    # So each step rounds differently, by κ ε |u| with κ ≤ 1e3 (768 measured on this mesh
+    # at ν = 0.49).
+    # The shift in length, at most 8 ε T, adds |u̇| 8 ε T ≲ 8 ε |u|, which that κ covers.
+    # The BDF2 dashpot rate carries a perturbation on with a factor of at most
+    # 1 + 1/3 + 1/9 + ... = 1.5. A missing restore changes the strains by about 20 %.
+    steps = len(rec.column("t")) - 1
     np.testing.assert_allclose(rec.column("strain_zz"), replay.column("strain_zz"),
-                               rtol=0, atol=1e-12 * scale)
+                               rtol=0, atol=roundoff_tol(steps, 1.5e3, scale))
 
 
 @pytest.mark.parametrize("model", ["sls", "prony", "kv", "3pf"])
@@ -246,9 +255,10 @@ def test_contact_runs_adaptive(kinematics):
     assert tight["time_stepping"]["steps"] > loose["time_stepping"]["steps"]
 
 
-def test_inertia_state_is_restored():
+def test_inertia_state_is_restored(roundoff_tol):
     """Newmark (an SLS block with density): rejected pairs and companions restore the
-    velocity and acceleration too, so the adaptive run equals its frozen replay."""
+    velocity and acceleration too, so the adaptive run equals its frozen replay to
+    round-off."""
     p = BlockParams(model="sls", t_end=20.0)
 
     def run(grid):
@@ -260,5 +270,16 @@ def test_inertia_state_is_restored():
     assert rec.summary["counters"]["mass_assemblies"] == 1
     replay = run(TimeGrid.frozen(rec.column("t")))
     scale = np.max(np.abs(rec.column("strain_zz")))
+    # Round-off (tests/README.md). As above, the step lengths' representatives differ
+    # (170 of 384 steps measured), so each step of each run rounds u differently, by
+    # κ ε |u|. Here κ(K + 4ρM/Δt²) ≤ 100 for every step length up to the grid's Δt = 2
+    # (65 measured at Δt = 2 and 31 below it, where the mass term dominates). Newmark turns
+    # a displacement error δ of a step Δt_i into a velocity error 2δ/Δt_i, which moves u by
+    # up to 2δ (T − t_i)/Δt_i later (its sin ω(T − t_i)/ω ≤ T − t_i). The errors therefore
+    # add up to Σ_i 2 (T − t_i)/Δt_i times κ ε |u|. A missing restore of the velocity and
+    # acceleration changes the strains by about 50 %.
+    t = rec.column("t")
+    dt = np.diff(t)
+    amplification = float(np.sum(2.0 * (t[-1] - t[1:][dt > 0]) / dt[dt > 0]))
     np.testing.assert_allclose(rec.column("strain_zz"), replay.column("strain_zz"),
-                               rtol=0, atol=1e-12 * scale)
+                               rtol=0, atol=roundoff_tol(amplification, 100.0, scale))

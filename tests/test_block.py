@@ -51,10 +51,13 @@ def test_sls_recovery_second_order():
     assert e[0] < 1e-4 and 1.8 < order(*e) < 2.2
 
 
-def test_uniaxial_state_exact_in_space():
+def test_uniaxial_state_exact_in_space(roundoff_tol):
     """ε_rr = −ν ε_zz for a law whose parts share ν: round-off only."""
     r = run_block(BlockParams(model="3pf", t_off=30.0))
-    assert r["lateral_ratio_error"] < 1e-11
+    # Round-off (tests/README.md): each solve misses the uniaxial state by at most κ ε |u|,
+    # with κ ≤ 1e3 (768 measured on the h = 0.5 mesh at ν = 0.49, free dofs). The BDF2
+    # dashpot rates carry the miss on with a factor of at most 1.5.
+    assert r["lateral_ratio_error"] <= roundoff_tol(len(r["t"]) - 1, 1.5e3)
 
 
 def test_residual_strain_of_the_fluid():

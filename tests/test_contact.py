@@ -97,8 +97,8 @@ def test_hertz_sphere_on_plane():
     Hertz with the measured force F: a = (3FR/4E*)^(1/3), p0 = 3F/(2πa²), δ = a²/R minus
     the half-space displacement at the centre depth R, F(1+ν)(3−2ν)/(2πER). Refinement
     study (h_surface 0.02, 0.01, 0.005; see docs/pipette.md): the Hertz radius lies in
-    the bracket [last active node, first free node]; peak pressure within 3.5 %;
-    approach within 1.0 % (a mesh-independent finite-sphere difference of O(a/R)).
+    the bracket [last active node, first free node]; peak pressure within 1.6 %;
+    approach within 2.2 %, 1.2 % at the finest (a finite-sphere difference of O(a/R)).
     """
     delta, R = 2.5e-3, 1.0
     Es = E / (1 - NU**2)

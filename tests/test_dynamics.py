@@ -41,7 +41,7 @@ def test_fig_3_10_density_limits():
         assert c["mass_assemblies"] == 1 and c["factorizations"] == 1
 
 
-def test_newmark_conserves_energy_elastic():
+def test_newmark_conserves_energy_elastic(roundoff_tol):
     """Average acceleration conserves ½vᵀMv + ½uᵀKu − fᵀu exactly under a constant load."""
     p = BlockParams(dt=0.05, t_end=1.0, h=0.5)
     scene = block_scene(p, material=elastic(1.0, 0.3), density=1.0)
@@ -50,16 +50,24 @@ def test_newmark_conserves_energy_elastic():
     eps = sim.kin.strain(sim.u)
     strain = fem.form(0.5 * ufl.inner(elastic_stress(eps, 1.0, 0.3), eps) * w * sim.dx)
     kinetic = fem.form(0.5 * ufl.inner(sim.v_n, sim.v_n) * w * sim.dx)
-    energies = []
+    energies, terms = [], []
 
     def cb(s):
         if s.t > 0:
-            total = sum(s.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM)
-                        for f in (strain, kinetic))
-            energies.append(total - p.sigma0 * s.boundary_integral(s.u[1], "top"))
+            parts = [s.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM)
+                     for f in (strain, kinetic)]
+            parts.append(-p.sigma0 * s.boundary_integral(s.u[1], "top"))
+            energies.append(sum(parts))
+            terms.append(max(map(abs, parts)))
 
     sim.run(cb)
     energies = np.array(energies)
-    scale = np.max(np.abs(energies))
-    assert np.max(np.abs(energies - energies[0])) <= 1e-10 * scale
+    # Round-off (tests/README.md): the total (1e-6) is a cancellation of terms up to 270
+    # times larger, so the error is relative to the largest term. Each solve misses u by
+    # κ ε |u| with κ(K + 4M/Δt²) ≤ 100 (29 measured). Newmark turns that miss into a
+    # velocity error 2κε|u|/Δt, and since the body starts at rest, |u| ≤ T max|v|. The
+    # energy then moves by up to 2·(2T/Δt)·κ ε times its largest term, on each of the n steps.
+    n = len(energies)
+    tol = roundoff_tol(n, 100.0 * 2.0 * p.t_end / p.dt, max(terms))
+    assert np.max(np.abs(energies - energies[0])) <= tol
     assert sim.counters.mass_assemblies == 1 and sim.counters.skipped_steps == 1

@@ -24,6 +24,10 @@ from dolfinx_cell.scenes.sphere import SphereParams, sphere_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 FINITE = "finite-strain"
+# The scalar references' equations are solved to their round-off (tests/README.md). One
+# evaluation makes about 30 roundings of O(1) quantities: unit moduli, E0 + E1 < 1, and
+# stretches and J below 2. The quantization of the solution adds |∂F/∂x| |x| ε/2 < ε.
+RESIDUAL_ROUNDINGS = 30
 
 
 def _block(material, sigma0: float, kinematics: str, dt: float = 1.0, t_end: float = 3.0,
@@ -114,10 +118,11 @@ def test_follower_pressure_on_a_sphere_gives_j_exactly():
     assert lam_z == pytest.approx(lam, rel=1e-9)
 
 
-def _sls_reference(times, sigma0, E0, E1, tau, nu):
+def _sls_reference(times, sigma0, E0, E1, tau, nu, residual_tol):
     """λz(t) of the finite-strain SLS under a constant uniaxial Cauchy stress: with
     Q = H − E1 S₁(C), Q̇ = −(Q + E1 S₁)/τ and Q(0⁺) = 0, and at each time the stretches
-    solve (E0 + E1) S₁ + Q = S_total with S_rr = 0, S_zz = σ0 λr²/λz (equilibrium)."""
+    solve (E0 + E1) S₁ + Q = S_total with S_rr = 0, S_zz = σ0 λr²/λz (equilibrium), to a
+    residual of at most ``residual_tol``."""
     def s1(lr, lz):
         srr, szz = _unit_cauchy(lr, lz, nu)
         J = lr * lr * lz
@@ -131,7 +136,7 @@ def _sls_reference(times, sigma0, E0, E1, tau, nu):
             return [(E0 + E1) * a + q[0], (E0 + E1) * b + q[1] - sigma0 * x[0]**2 / x[1]]
         sol, info, _, msg = fsolve(eqs, guess, xtol=1e-14, full_output=True)
         # (a warm start at the solution can stop fsolve's progress test: judge the residual)
-        assert np.max(np.abs(info["fvec"])) < 1e-14 * sigma0 + 1e-16, msg
+        assert np.max(np.abs(info["fvec"])) <= residual_tol, msg
         guess[:] = sol
         return sol
 
@@ -145,12 +150,13 @@ def _sls_reference(times, sigma0, E0, E1, tau, nu):
     return np.array([stretches(q)[1] for q in sol.y.T])
 
 
-def test_sls_creep_against_the_ode_second_order():
+def test_sls_creep_against_the_ode_second_order(roundoff_tol):
     """Finite-strain SLS creep to 40 % under a constant Cauchy stress, against the scalar
     model solved by solve_ivp at tight tolerances: the error falls as Δt²."""
     E0, E1, eta1, nu, sigma0 = 0.1, 0.2, 2.0, 0.3, 0.035
     times = np.array([0.0, 5.0, 10.0, 20.0, 30.0])
-    ref = _sls_reference(times, sigma0, E0, E1, eta1 / E1, nu)
+    ref = _sls_reference(times, sigma0, E0, E1, eta1 / E1, nu,
+                         roundoff_tol(RESIDUAL_ROUNDINGS))
     assert ref[-1] - 1.0 > 0.3  # a large strain
     errors = []
     for dt in (1.0, 0.5):
@@ -342,7 +348,7 @@ def test_updated_mesh_refuses_what_it_does_not_emulate():
         make_simulation(block_scene(BlockParams(kinematics="updated", model="kv")))
 
 
-def _sls_cycle_reference(times, sigma, E0, E1, tau, nu):
+def _sls_cycle_reference(times, sigma, E0, E1, tau, nu, residual_tol):
     """(λr, λz) of the finite-strain SLS of :func:`_sls_reference` under a uniaxial
     Cauchy stress ``sigma(t)`` that varies in time (continuous), at ``times``."""
     def s1(lr, lz):
@@ -357,7 +363,7 @@ def _sls_cycle_reference(times, sigma, E0, E1, tau, nu):
             a, b = s1(*x)
             return [(E0 + E1) * a + q[0], (E0 + E1) * b + q[1] - sigma(t) * x[0]**2 / x[1]]
         sol, info, _, msg = fsolve(eqs, guess, xtol=1e-14, full_output=True)
-        assert np.max(np.abs(info["fvec"])) < 1e-15, msg
+        assert np.max(np.abs(info["fvec"])) <= residual_tol, msg
         guess[:] = sol
         return sol
 
@@ -379,7 +385,7 @@ def _sls_cycle_reference(times, sigma, E0, E1, tau, nu):
     return out
 
 
-def test_energy_balance_of_a_load_unload_cycle_at_half_strain():
+def test_energy_balance_of_a_load_unload_cycle_at_half_strain(roundoff_tol):
     """SLS to 50 % strain under a ramped follower load, held, ramped off and recovered:
     the work of the load equals the dissipated energy (nothing is stored once the cell
     has recovered), and the discrete work converges to the scalar model's at O(Δt²)."""
@@ -395,7 +401,8 @@ def test_energy_balance_of_a_load_unload_cycle_at_half_strain():
     sigma.breakpoints = path.breakpoints  # type: ignore[attr-defined]
     t_end = 300.0
     fine = np.linspace(0.0, t_end, 30001)
-    ref = _sls_cycle_reference(fine, sigma, E0, E1, eta1 / E1, nu)
+    ref = _sls_cycle_reference(fine, sigma, E0, E1, eta1 / E1, nu,
+                               roundoff_tol(RESIDUAL_ROUNDINGS))
     P = np.array([sigma(t) for t in fine]) * ref[:, 0] ** 2  # nominal stress σ λr²
     w_ref = float(np.sum(0.5 * (P[1:] + P[:-1]) * np.diff(ref[:, 1])))
     assert ref[:, 1].max() - 1.0 > 0.5  # half strain, and more

@@ -39,7 +39,7 @@ TAU_C = ETA1 * (MU0 + MU1) / (MU0 * MU1)
 
 
 @pytest.mark.parametrize("r", [1e-8, 1e-4, 1e-2, 1.0, 1e2, 1e4, 1e8])
-def test_dt_over_tau_limits(r):
+def test_dt_over_tau_limits(r, roundoff_tol):
     """One step of Δt = r τ after the jump: instantaneous (r → 0) and relaxed (r → ∞)."""
     tau = 1.0 / r
     res = run_block(BlockParams(dt=1.0, t_end=1.0), material=sls(MU0, MU1, MU1 * tau, 0.49))
@@ -47,7 +47,9 @@ def test_dt_over_tau_limits(r):
     exact = sls_creep(1.0, S0, MU0, MU1, MU1 * tau)
     assert np.isfinite(e)
     if r <= 1e-2:
-        assert abs(e - exact) <= (r * r + 1e-13) * exact
+        # the scheme's error (r²) plus the round-off of the jump's and the step's solves,
+        # κ ≤ 1e3 (768 measured on this mesh at ν = 0.49; tests/README.md)
+        assert abs(e - exact) <= (r * r + roundoff_tol(2, 1e3)) * exact
         assert abs(e - S0 / (MU0 + MU1)) <= r * S0 / (MU0 + MU1)  # instantaneous limit
     elif r >= 1e2:
         # g ≈ τ/Δt: the branch keeps a stiffness µ1 τ/Δt
@@ -85,11 +87,15 @@ def test_fluid_long_load_creeps_linearly():
     assert e[-1] == pytest.approx(fluid3_creep(t[-1], p.sigma0, p.k, p.eta1, p.eta2), rel=1e-3)
 
 
-def test_nearly_incompressible_block():
+def test_nearly_incompressible_block(roundoff_tol):
     for nu in (0.49, 0.499):
         r = run_block(BlockParams(nu=nu, dt=0.5))
         assert r["max_rel_error"] <= 0.25 * (0.5 / TAU_C) ** 2
-        assert r["lateral_ratio_error"] < 1e-10
+        # round-off of each solve, κ ≤ 20/(1 − 2ν) (768 and 5750 measured on this mesh),
+        # carried on by the internal variables' recursion with a factor of at most 1.5
+        # (tests/README.md)
+        cond = 1.5 * 20.0 / (1.0 - 2.0 * nu)
+        assert r["lateral_ratio_error"] <= roundoff_tol(len(r["t"]) - 1, cond)
 
 
 def test_dt_far_beyond_every_tau():

@@ -123,6 +123,20 @@ def test_xdmf_abandoned_run_keeps_partial(tmp_path: Path):
         f.read_mesh(name="mesh")
 
 
+def test_xdmf_partial_h5_is_readable_while_the_run_goes_on(tmp_path: Path):
+    """Every field is flushed: the open partial pair can be read (or survives a killed
+    run) with every frame written so far."""
+    p = SphereParams(n=2, nu=0.3, degree=2, h=0.5, h_surface=None)
+    sim = Simulation(sphere_scene(p))
+    sim.solve_static()
+    with XDMFWriter(tmp_path / "run.xdmf", sim.mesh) as xw:
+        for t in range(3):
+            xw.write(float(t), sim.u)
+        if MPI.COMM_WORLD.rank == 0:  # HDF5 locks a file open for writing: do not lock
+            with h5py.File(xw.partial.with_suffix(".h5"), "r", locking=False) as h5:
+                assert len(h5["/Function/displacement"]) == 3
+
+
 def test_xdmf_extra_field(tmp_path: Path):
     p = SphereParams(n=2, nu=0.3, degree=2, h=0.5, h_surface=None)
     sim = Simulation(sphere_scene(p))

@@ -99,18 +99,25 @@ def test_step_cut_then_one_line_error(tmp_path):
     assert not (tmp_path / "pipette.json").exists() and not (tmp_path / "pipette.xdmf").exists()
 
 
-def test_deformation_measures_exact():
+def test_deformation_measures_exact(roundoff_tol):
     """u = (a r, b z): ε = diag(a, b, a) (hoop u_r/r = a), so max |ε_i| = max(|a|, |b|)
     and det(I + ∇u) = (1 + a)²(1 + b), exact up to round-off (P2 holds u exactly);
     b < −1 turns the Jacobian negative (an inverted mesh)."""
     sim = make_simulation(pipette_scene(QUICK))
     d = Deformation(sim)
+    # Round-off (tests/README.md): ∇u = Σ u_i ∇φ_i over a cell's 6 P2 functions, with
+    # |u_i| ≤ m R and |∇φ_i| ≤ 8 max|∇λ| ≤ 32/(h_surface R) (the barycentric gradients:
+    # 3.3/µm measured, 4/(h_surface R) = 6.7/µm). So the relative amplification is
+    # 8 · 4/h_surface. J's cofactors are below 3 (1 + m)².
+    cond = 32.0 / QUICK.h_surface
     for a, b in ((0.03, -0.07), (-0.2, 0.15), (0.5, -2.0)):
         sim.u.interpolate(lambda x, a=a, b=b: np.vstack([a * x[0], b * x[1]]))
         cells, e, j = d.evaluate()
-        assert e == pytest.approx(max(abs(a), abs(b)), abs=1e-12)
-        assert j == pytest.approx((1 + a) ** 2 * (1 + b), abs=1e-12)
-        assert np.allclose(cells, max(abs(a), abs(b)), atol=1e-12)
+        m = max(abs(a), abs(b))
+        tol_e, tol_j = roundoff_tol(6, cond, m), roundoff_tol(6, cond, 3 * m * (1 + m) ** 2)
+        assert e == pytest.approx(m, abs=tol_e)
+        assert j == pytest.approx((1 + a) ** 2 * (1 + b), abs=tol_j)
+        assert np.allclose(cells, m, rtol=0, atol=tol_e)
 
 
 def test_small_strain_flag():

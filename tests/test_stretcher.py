@@ -116,7 +116,8 @@ def homogeneous_runs():
     return {dt: run_stretcher(replace(HOMOG, dt=dt)) for dt in (0.1, 0.05)}
 
 
-def test_homogeneous_3pf_is_elastic_sphere_times_creep(unit_elastic, homogeneous_runs):
+def test_homogeneous_3pf_is_elastic_sphere_times_creep(unit_elastic, homogeneous_runs,
+                                                      roundoff_tol):
     """α = 0: strains = unit elastic strains × the 1D 3pF scheme, exactly in space."""
     i = int(np.argmax(unit_elastic["strain_axis"]))
     ea, ep = unit_elastic["strain_axis"][i], unit_elastic["strain_perp"][i]
@@ -125,8 +126,12 @@ def test_homogeneous_3pf_is_elastic_sphere_times_creep(unit_elastic, homogeneous
         ts = np.asarray(res["times"])
         a = np.asarray(res["strain_axis"]) / ea
         b = np.asarray(res["strain_perp"]) / ep
-        # the same 1D function along and across the axis: exact discrete correspondence
-        assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(a))
+        # the same 1D function along and across the axis: exact discrete correspondence,
+        # up to the round-off of each solve, κ ≤ 3e4 (2.3e4 measured on this P2 mesh at
+        # ν = 0.49), carried on by the BDF2 rates with a factor of at most 1.5
+        # (tests/README.md)
+        tol = roundoff_tol(len(ts), 1.5 * 3e4, np.max(np.abs(a)))
+        assert np.max(np.abs(a - b)) <= tol
         J = fluid3_creep(ts, 1.0, K, ETA1, ETA2, t_off=HOMOG.t_load)
         errs[dt] = np.max(np.abs(a - J)) / np.max(J)
         # residual strain of the series dashpot: σ t_load / η1 (per unit elastic strain)

@@ -7,8 +7,12 @@ on a particular mesh; time enters through constants that ``ctx.update(t)`` sets,
 compiled expression serves every step. The solver samples the expressions at the
 quadrature points of the ``dx`` measure, never at nodes.
 
-A :class:`TimeFunction` is a plain scalar function of time with known breakpoints
-(where it has a kink or a jump). Loads use the same class for their histories.
+Every kind accepts constant values: an expression that reduces to a bare number (UFL
+folds ``c + 0·w`` to ``c``, which has no mesh) is sampled as that number, and
+:meth:`FieldContext.expression` gives it the mesh for an output field.
+
+The time histories (:class:`TimeFunction` and its shapes) live in
+:mod:`dolfinx_cell.constitutive.timefunctions` and are re-exported here.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from __future__ import annotations
 import abc
 import math
 import numbers
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,6 +28,9 @@ import numpy as np
 import ufl
 from dolfinx import fem
 from petsc4py import PETSc
+from ufl.domain import extract_domains
+
+from .timefunctions import PiecewiseLinear, TimeFunction, delayed_ramp, load_step, ramp, step
 
 __all__ = [
     "Constant",
@@ -40,103 +47,6 @@ __all__ = [
     "ramp",
     "step",
 ]
-
-
-# --------------------------------------------------------------------------- time
-
-
-@dataclass(frozen=True)
-class TimeFunction:
-    """A scalar function of time f(t) with its breakpoints.
-
-    ``breakpoints`` are the times where f has a kink or a jump; a time grid that steps
-    exactly onto them keeps the schemes at their full order. ``jumps`` is the subset
-    where f is discontinuous; there f(t) is the value just after the jump.
-    """
-
-    func: Callable[[float], float]  # t -> value, right-continuous at jumps
-    breakpoints: tuple[float, ...] = ()  # kinks and jumps
-    jumps: tuple[float, ...] = ()  # discontinuities (subset of breakpoints)
-    label: str = ""  # description for output
-
-    def __call__(self, t: float) -> float:
-        return float(self.func(t))
-
-    def left(self, t: float) -> float:
-        """Value just before ``t`` (differs from ``self(t)`` only at a jump)."""
-        if t in self.jumps:
-            return float(self.func(math.nextafter(t, -math.inf)))
-        return self(t)
-
-
-@dataclass(frozen=True)
-class PiecewiseLinear(TimeFunction):
-    """Linear interpolation between (time, value) pairs, constant outside."""
-
-    @classmethod
-    def of(cls, times: Sequence[float], values: Sequence[float]) -> PiecewiseLinear:
-        ts = np.asarray(times, dtype=float)
-        vs = np.asarray(values, dtype=float)
-        if ts.ndim != 1 or ts.shape != vs.shape or len(ts) < 1:
-            raise ValueError("PiecewiseLinear: times and values must be 1D of equal length >= 1")
-        if np.any(np.diff(ts) < 0):
-            raise ValueError(f"PiecewiseLinear: times must be non-decreasing, got {list(ts)}")
-        jumps = tuple(float(a) for a, b in zip(ts[:-1], ts[1:]) if a == b)
-
-        def f(t: float) -> float:
-            # right-continuous at repeated times: take the last value given at t
-            idx = np.searchsorted(ts, t, side="right")
-            if idx == 0:
-                return float(vs[0])
-            if idx == len(ts):
-                return float(vs[-1])
-            t0, t1 = ts[idx - 1], ts[idx]
-            return float(vs[idx - 1] + (vs[idx] - vs[idx - 1]) * (t - t0) / (t1 - t0))
-
-        return cls(f, tuple(float(t) for t in np.unique(ts)), jumps, "piecewise-linear")
-
-
-def step(t_on: float = 0.0, t_off: float | None = None, value: float = 1.0) -> TimeFunction:
-    """``value`` from ``t_on`` (inclusive) until ``t_off`` (exclusive), 0 otherwise."""
-    bps = (t_on,) if t_off is None else (t_on, t_off)
-
-    def f(t: float) -> float:
-        return value if (t >= t_on and (t_off is None or t < t_off)) else 0.0
-
-    return TimeFunction(f, bps, bps, f"step({t_on}, {t_off})")
-
-
-def ramp(t0: float, t1: float, v0: float = 0.0, v1: float = 1.0) -> TimeFunction:
-    """Hold ``v0`` until t0, linear to ``v1`` at t1, then hold."""
-    if not t1 > t0:
-        raise ValueError(f"ramp: t1 must be > t0, got t0={t0}, t1={t1}")
-    return PiecewiseLinear.of([t0, t1], [v0, v1])
-
-
-def delayed_ramp(v_initial: float, v_final: float, tau1: float, tau2: float) -> TimeFunction:
-    """Thesis eq. 85: hold ``v_initial`` until τ1, ramp linearly over τ2 to ``v_final``."""
-    if tau1 < 0 or not tau2 > 0:
-        raise ValueError(f"delayed_ramp: need tau1 >= 0 and tau2 > 0, got {tau1}, {tau2}")
-    return PiecewiseLinear.of([tau1, tau1 + tau2], [v_initial, v_final])
-
-
-def load_step(t_on: float, t_off: float | None, dt: float, l_step: int = 1) -> TimeFunction:
-    """The thesis's load step (sect. 3.2.5.1): the load rises linearly over ``l_step`` steps.
-
-    ``l_step = 0`` is an ideal jump; ``l_step = 1`` (the thesis's value) reaches full
-    load one step Δt after ``t_on``. Unloading, if ``t_off`` is given, mirrors it.
-    """
-    if l_step < 0:
-        raise ValueError(f"load_step: l_step must be >= 0, got l_step={l_step}")
-    if l_step == 0:
-        return step(t_on, t_off)
-    rise = l_step * dt
-    ts = [t_on, t_on + rise]
-    vs = [0.0, 1.0]
-    if t_off is not None:
-        ts += [t_off, t_off + rise]
-        vs += [1.0, 0.0]
-    return PiecewiseLinear.of(ts, vs)
 
 
 # --------------------------------------------------------------------------- space
@@ -156,6 +66,12 @@ class FieldContext:
     def x(self) -> Any:
         return ufl.SpatialCoordinate(self.mesh)
 
+    def number(self, value: float) -> Any:
+        """A Constant of the mesh holding ``value``. A field's numbers enter its compiled
+        expression as data, not as literals, so one kernel serves every value (a fit's
+        trial parameters, a parameter sweep) instead of one compile per value."""
+        return fem.Constant(self.mesh, PETSc.ScalarType(value))
+
     def time_constant(self, fn: TimeFunction) -> Any:
         """A Constant that :meth:`update` keeps equal to fn(t)."""
         c = fem.Constant(self.mesh, PETSc.ScalarType(fn(0.0)))
@@ -170,13 +86,29 @@ class FieldContext:
         """
         if f.uniform:
             return lambda t: np.array([f.value(t)])
-        compiled = rule.compile(f.build(self))
+        expr = f.build(self)
+        number = _number(expr)
+        if number is not None:  # reduced to a number (e.g. equal values per region)
+            return lambda t: np.array([number])
+        compiled = rule.compile(expr)
 
         def sample(t: float) -> np.ndarray:
             self.update(t)
             return compiled().reshape(-1)
 
         return sample
+
+    def expression(self, f: Any) -> Any:
+        """``f.build(self)`` (f a Field or a number), a Constant of the mesh if that is a
+        bare number: forms accept one, an Expression compiled on its own cannot."""
+        f = as_field(f)
+        if f.uniform and not f.time_dependent:  # one value: a Constant, nothing to compile
+            return self.number(f.value(0.0))
+        expr = f.build(self)
+        number = _number(expr)
+        if number is None:
+            return expr
+        return fem.Constant(self.mesh, PETSc.ScalarType(number))
 
     def update(self, t: float) -> None:
         """Set every time-dependent constant to its value at ``t``."""
@@ -200,6 +132,13 @@ class FieldContext:
             ind.x.scatter_forward()
             self._indicators[name] = ind
         return self._indicators[name]
+
+
+def _number(expr: Any) -> float | None:
+    """The value of a UFL expression that is a bare number (no mesh), else None."""
+    if extract_domains(expr):
+        return None
+    return float(expr)  # a domain-less scalar: literals only (time constants carry the mesh)
 
 
 class Field(abc.ABC):
@@ -255,7 +194,7 @@ class Constant(Field):
         return float(self.constant)
 
     def build(self, ctx: FieldContext) -> Any:
-        return ufl.as_ufl(float(self.constant))
+        return ctx.number(float(self.constant))
 
     def positive_bound(self) -> float | None:
         return float(self.constant)
@@ -354,6 +293,16 @@ class RadialProfile(Field):
     radius: float = 1.0  # cell radius that scales ρ
     center: tuple[float, float] = (0.0, 0.0)  # sphere centre in (r, z)
 
+    @property
+    def uniform(self) -> bool:  # type: ignore[override]
+        """Equal values, or α = 0 (w = 1 in every form): the cortex value holds everywhere."""
+        return self.cortex == self.cyto or self.alpha == 0.0
+
+    def value(self, t: float) -> float:
+        if not self.uniform:
+            return super().value(t)
+        return float(self.cortex)
+
     def __post_init__(self) -> None:
         if self.form not in ("exp", "linear", "log"):
             raise ValueError(f"profile form must be exp, linear or log, got form={self.form!r}")
@@ -362,16 +311,19 @@ class RadialProfile(Field):
         if self.alpha < 0:
             raise ValueError(f"alpha must be >= 0, got alpha={self.alpha}")
 
-    def weight(self, rho: Any, lib: Any = np) -> Any:
-        """w(ρ) evaluated with ``lib`` (numpy for plots and tests)."""
-        s = (self.rho_c - rho) / self.rho_c
+    def weight(self, rho: Any, lib: Any = np, alpha: Any = None, rho_c: Any = None) -> Any:
+        """w(ρ) evaluated with ``lib`` (numpy for plots and tests, ufl for the solver,
+        which passes ``alpha`` and ``rho_c`` as Constants)."""
+        alpha = self.alpha if alpha is None else alpha
+        rho_c = self.rho_c if rho_c is None else rho_c
+        s = (rho_c - rho) / rho_c
         if self.form == "exp":
-            w = lib.exp(-self.alpha * s)
+            w = lib.exp(-alpha * s)
         elif self.form == "linear":
-            w = 1.0 - (1.0 - math.exp(-self.alpha)) * s
+            w = 1.0 - (1.0 - lib.exp(-alpha)) * s
         else:
             log = ufl.ln if lib is ufl else np.log
-            w = 1.0 - (1.0 - math.exp(-self.alpha)) * log(1.0 + (math.e - 1.0) * s)
+            w = 1.0 - (1.0 - lib.exp(-alpha)) * log(1.0 + (math.e - 1.0) * s)
         return w
 
     def evaluate(self, rho: np.ndarray) -> np.ndarray:
@@ -381,10 +333,12 @@ class RadialProfile(Field):
         return self.cyto + (self.cortex - self.cyto) * w
 
     def build(self, ctx: FieldContext) -> Any:
-        x = ctx.x
-        rho = ufl.sqrt((x[0] - self.center[0]) ** 2 + (x[1] - self.center[1]) ** 2) / self.radius
-        w = ufl.conditional(ufl.lt(rho, self.rho_c), self.weight(rho, ufl), 1.0)
-        return self.cyto + (self.cortex - self.cyto) * w
+        x, c = ctx.x, ctx.number
+        cortex, cyto, rho_c, alpha = c(self.cortex), c(self.cyto), c(self.rho_c), c(self.alpha)
+        dr, dz = x[0] - c(self.center[0]), x[1] - c(self.center[1])
+        rho = ufl.sqrt(dr**2 + dz**2) / c(self.radius)
+        w = ufl.conditional(ufl.lt(rho, rho_c), self.weight(rho, ufl, alpha, rho_c), 1.0)
+        return cyto + (cortex - cyto) * w
 
     def positive_bound(self) -> float | None:
         return min(self.cortex, self.cyto)

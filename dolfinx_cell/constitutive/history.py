@@ -123,6 +123,8 @@ class MaxwellHistory:
     ):
         self.material = material
         self.rule, self.ctx, self.kin = rule, ctx, kin
+        #: the Poisson ratio as a Constant: one compiled form or expression serves every ν
+        self.nu = fem.Constant(rule.mesh, PETSc.ScalarType(material.nu))
         m = material
         fields = {k: as_field(v) for k, v in m.parameters().items()}
         self._fields = fields
@@ -293,7 +295,7 @@ class MaxwellHistory:
         """Known stress of the step: to_tensor(h_pred) − D(E_rate) ε(u^n)
         + D(η∞ c)(ε(u^{n−1}) − ε(u^n)) [+ D(η∞ c₂)(ε(u^{n−2}) − ε(u^n))] (the last terms
         only with a dashpot, the third on adaptive grids)."""
-        nu = self.material.nu
+        nu = self.nu
         out = -elastic_stress(self.kin.strain(u_old), self.E_rate_coef.coef, nu)
         if self.needs_older:
             if u_older is None:
@@ -315,7 +317,7 @@ class MaxwellHistory:
         if not self._nb:
             return
         if self._dstress is None:  # compiled once, evaluated every step into one buffer
-            ds = self.kin.stress_increment(u, u_old, self.material.nu)
+            ds = self.kin.stress_increment(u, u_old, self.nu)
             self._dstress = compat.compile_expression(self.kin.to_vector(ds), self.rule.points)
             self._eval_ds, buf = compat.expression_evaluator(
                 self._dstress, self.rule.mesh, self._cells)
@@ -399,7 +401,7 @@ class MaxwellHistory:
                   kin.to_tensor(self.h[0].function)) * (1.0 + a / b)
         if not is_zero(self.material.E_inf):
             E_inf = self._fields["E_inf"].build(self.ctx)
-            out = out + kin.stress(u, E_inf, self.material.nu)
+            out = out + kin.stress(u, E_inf, self.nu)
         return out
 
     def total_stress(self, u: Any, kin: Kinematics | None = None) -> Any:
@@ -407,7 +409,7 @@ class MaxwellHistory:
         stress measure of ``kin`` (default: the history's own kinematics)."""
         kin = self.kin if kin is None else kin
         E_inf = self._fields["E_inf"].build(self.ctx)
-        out = kin.stress(u, E_inf, self.material.nu)
+        out = kin.stress(u, E_inf, self.nu)
         for hj in self.h:
             out = out + kin.to_tensor(hj.function)
         return out

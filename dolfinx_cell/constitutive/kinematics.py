@@ -1,4 +1,4 @@
-"""Axisymmetric small-strain kinematics in UFL.
+"""Axisymmetric kinematics in UFL: small strain, total-Lagrangian finite strain, updated mesh.
 
 Coordinates are (r, z) = (x[0], x[1]); the axis of symmetry is r = 0. A displacement
 is u = (u_r, u_z). The strain has the four non-zero components
@@ -25,11 +25,13 @@ from ufl.algorithms.analysis import extract_arguments
 from .hyperelastic import HyperelasticLaw, NeoHookean, unit_stress
 
 __all__ = [
+    "FINITE_STRAIN_NU_MAX",
     "KINEMATICS",
     "AxisymmetricFiniteStrain",
     "AxisymmetricSmallStrain",
     "AxisymmetricUpdatedMesh",
     "Kinematics",
+    "check_finite_strain_nu",
     "kinematics_reason",
     "make_kinematics",
     "elastic_stress",
@@ -219,6 +221,39 @@ def make_kinematics(name: str, mesh: Any, axis_limit: bool = False) -> Kinematic
     if name not in KINEMATICS:
         raise ValueError(f"kinematics must be one of {tuple(KINEMATICS)}, got kinematics={name!r}")
     return KINEMATICS[name](mesh, axis_limit)
+
+
+#: The largest Poisson ratio of a static finite-strain solve with displacement elements
+#: (bulk over shear modulus 2(1 + ν)/(3(1 − 2ν)) ≈ 500). A static solve is one Newton
+#: solve from rest, without the load increments a time step falls back on; nearer 0.5 it
+#: stalls: the sphere of Appendix 1 at 2 % strain converges at ν = 0.4998 and fails at
+#: 0.4999, while ν = 0.499 converges up to 17 % strain. (The time-stepped stretcher
+#: converges at ν = 0.4999.) No mixed u–p formulation exists at finite strain yet.
+FINITE_STRAIN_NU_MAX = 0.499
+
+
+def check_finite_strain_nu(kinematics: str, nu: float, formulation: str = "displacement",
+                           instead: str = "small-strain kinematics") -> None:
+    """Refuse ν > :data:`FINITE_STRAIN_NU_MAX` for a static finite-strain solve with
+    displacement elements (a scene that is one solve calls this when validated).
+
+    Args:
+        kinematics: a key of :data:`KINEMATICS`; only ``finite-strain`` is limited.
+        nu: the Poisson ratio.
+        formulation: ``displacement`` (limited) or ``mixed`` (refused elsewhere at
+            finite strain).
+        instead: what the scene offers for a nearly incompressible material.
+
+    Raises:
+        ValueError: one line naming ``nu`` and what to do.
+    """
+    if kinematics == "finite-strain" and formulation == "displacement" \
+            and nu > FINITE_STRAIN_NU_MAX:
+        raise ValueError(
+            f"nu must be <= {FINITE_STRAIN_NU_MAX} with finite-strain kinematics (nearer 0.5 "
+            "Newton's method stalls in a static solve with displacement elements, and finite "
+            f"strain has no mixed u-p formulation yet): use nu <= {FINITE_STRAIN_NU_MAX}, or "
+            f"{instead}, got nu={nu}")
 
 
 def kinematics_reason(chosen: str, default: str, why: str) -> str:

@@ -20,9 +20,11 @@ from __future__ import annotations
 import numbers
 import sys
 import warnings
+from collections.abc import Sequence
 
+from .fields import as_field
 from .maxwell import Branch, GeneralizedMaxwell, Param, check_param
-from .series import ConditioningWarning, in_series
+from .series import ConditioningWarning, ElementQ, in_series
 
 __all__ = [
     "Branch",
@@ -35,6 +37,7 @@ __all__ = [
     "prony",
     "sls",
     "thesis_emulation",
+    "time_constants",
 ]
 
 def elastic(E: Param, nu: float) -> GeneralizedMaxwell:
@@ -143,3 +146,42 @@ def thesis_emulation(model: str, nu: float, big: float, **p: float) -> Generaliz
             name="3pf-emulated",
         )
     raise ValueError(f"thesis_emulation: model must be 'kv' or '3pf', got model={model!r}")
+
+
+def time_constants(law: GeneralizedMaxwell, times: Sequence[float] = (0.0,),
+                   relaxation: bool = True) -> tuple[float, ...] | None:
+    """The law's relaxation and retardation times, ascending (time units of the scene).
+
+    The relaxation times are the branches' τ_j: a strain jump relaxes on them. The
+    retardation times are −1/s at the zeros s < 0 of the operational modulus
+    Q(s) = µ∞ + η∞ s + Σ_j µ_j s τ_j / (1 + s τ_j): a stress jump creeps on them (the
+    standard solid's τ (µ0 + µ1)/µ0, Kelvin–Voigt's η/E, the 3pF's η2/k). They interlace
+    with the τ_j, so the shortest of all is the shortest τ_j unless a parallel dashpot
+    adds a faster retardation (:class:`~dolfinx_cell.constitutive.series.ElementQ`).
+    Parameters that change in time are evaluated at each of ``times`` (an instant where
+    the law has no stiffness is skipped). ``relaxation=False`` gives the retardation
+    times alone: what a load-driven response (tractions, no wall) creeps on.
+
+    Returns:
+        The times (() for an elastic law), or None when a parameter varies in space.
+    """
+    if not all(as_field(v).uniform for v in law.parameters().values()):
+        return None
+    out: set[float] = set()
+    for t in times:
+        try:
+            now = GeneralizedMaxwell(
+                nu=law.nu, E_inf=as_field(law.E_inf).value(t),
+                eta_inf=as_field(law.eta_inf).value(t),
+                branches=tuple(Branch(as_field(b.modulus).value(t), as_field(b.tau).value(t))
+                               for b in law.branches))
+        except ValueError:  # no stiffness at t (a parameter ramped to 0)
+            continue
+        q = ElementQ(now)
+        if relaxation:
+            out.update(float(tau) for tau in q.tau)
+        try:
+            out.update(-1.0 / z for z in q.zeros() if z < 0)
+        except ArithmeticError:  # a retardation within round-off of a relaxation time
+            pass
+    return tuple(sorted(out))

@@ -24,9 +24,12 @@ obstacles, ``contact.method="lagrange"`` :class:`~dolfinx_cell.discrete.contact.
 obstacles, ``contact.method="penalty"``  :class:`~dolfinx_cell.discrete.penalty.PenaltySimulation`
 =====================================  ==================================================
 
-Combinations that no solver implements yet (inertia with contact, mixed elements with
-inertia or contact, finite strain with inertia, contact or mixed elements) are refused
-with a one-line ValueError before any mesh is built.
+Combinations that no solver implements yet are refused with a one-line ValueError before
+any mesh is built: inertia with contact, mixed elements with inertia or contact, finite
+strain with inertia or mixed elements, and any third effect added to finite strain with
+contact. Finite strain with contact is implemented (the row above). The updated mesh
+takes quasistatic scenes on fixed steps only, with contact by multipliers and no
+parallel dashpot.
 """
 
 from __future__ import annotations

@@ -72,7 +72,7 @@ class MixedSimulation(Simulation):
             self.bcs.append(fem.dirichletbc(PETSc.ScalarType(0), dofs, sub))
         u, p = ufl.split(ufl.TrialFunction(self.W))
         v, q = ufl.split(ufl.TestFunction(self.W))
-        E, nu = self.history.E_eff, sc.material.nu
+        E, nu = self.history.E_eff, self.history.nu
         self._G = E / (2.0 * (1.0 + nu))
         self._K = E / (3.0 * (1.0 - 2.0 * nu))
         w = kin.weight()

@@ -59,13 +59,13 @@ class NonlinearSimulation(Simulation):
         Finv = ufl.inv(F)
         L = Fdot * Finv
         d = 0.5 * (L + L.T)
-        sigma = elastic_stress(d, h.eta_coef.coef, self.scene.material.nu)
+        sigma = elastic_stress(d, h.eta_coef.coef, h.nu)
         return ufl.det(F) * Finv * sigma * Finv.T
 
     def _build_forms(self) -> None:
         sc, h = self.scene, self.history
         kin: Any = self.kin  # a nonlinear kinematics: it also has nanson()
-        nu = sc.material.nu
+        nu = h.nu
         u, v, du = self.u, ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
         w = kin.weight()
         S = kin.stress(u, h.E_spring_coef.coef, nu)

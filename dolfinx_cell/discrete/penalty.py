@@ -178,13 +178,16 @@ class PenaltySimulation(ContactSimulation):
     def _finish_step(self) -> None:
         # nodal forces of the assembled penalty term (consistent with the balance);
         # between nodes a curved facet can penetrate more than its nodes, so the
-        # reported penetration also includes the mean one, pressure / κ
+        # reported penetration also includes the mean one, pressure / κ. Not on the
+        # axis: there the weight 2πr vanishes, ∫φ_i 2πr ds is O(h²) (0 for a straight P2
+        # edge) instead of O(h r), and λ_i over it is no mean of the pressure (it gave
+        # 20× the nodal penetration at β = 1); the axis node's own gap still counts
         g, k = self.gaps()
         pen = float(np.max(np.maximum(-g, 0.0), initial=0.0))
         f = -self._assemble_penalty().getArray().reshape(-1, 2)[self._cn]
         self._obs = k
         self._lam = np.einsum("ij,ij->i", f, self._normals(k))
         self._act = self._lam > 0
-        ok = self._mass > 0
+        ok = (self._mass > 0) & ~self._fixed_r
         pm = np.where(ok, self._lam / np.where(ok, self._mass, 1.0), 0.0)
         self._record(max(pen, float(np.max(pm, initial=0.0)) / self.contact.penalty_stiffness))

@@ -50,7 +50,11 @@ class Simulation(Queries):
 
     This class solves quasistatic scenes without contact in the displacement formulation;
     :func:`~dolfinx_cell.discrete.factory.make_simulation` picks it or one of its subclasses
-    (inertia, mixed u–p, contact) from what the scene contains.
+    from what the scene contains: ``NewmarkSimulation`` (inertia), ``MixedSimulation``
+    (mixed u–p), ``NonlinearSimulation`` (finite strain), ``UpdatedMeshSimulation`` (the
+    updated mesh), ``ContactSimulation`` and ``PenaltySimulation`` (contact by multipliers
+    or penalty), ``FiniteContactSimulation`` and ``FinitePenaltySimulation`` (both at
+    finite strain) and ``UpdatedContactSimulation`` (contact on the updated mesh).
 
     Args:
         scene: the experiment description (validated here, before any mesh is built).
@@ -152,7 +156,7 @@ class Simulation(Queries):
         sc, kin = self.scene, self.kin
         u, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
         w = kin.weight()
-        nu = sc.material.nu
+        nu = self.history.nu
         eps_v = kin.strain(v)
         a = ufl.inner(elastic_stress(kin.strain(u), self.history.E_eff, nu), eps_v) * w * self.dx
         L = self._load_form(v, w)
@@ -187,7 +191,8 @@ class Simulation(Queries):
             self._load_constants.append((c, load.history))
             change = normal if load.follower else dead
             n = n0 if change is None else change(n0)
-            tr = load.traction(x, n)
+            amplitude = fem.Constant(self.mesh, PETSc.ScalarType(load.amplitude()))
+            tr = load.traction(x, n, amplitude)
             for b in load.boundaries:
                 self._facets(b)  # validates the name
                 L = L + c * ufl.inner(tr, v) * w * self.ds(self.body.facets[b])

@@ -28,6 +28,14 @@ rejected pair restores the state saved before it (displacements, internal variab
 step lengths, contact set) and is retried shorter; a solver failure (Newton, contact) is
 a rejection that halves the step. A step below ``dt_min`` fails loudly.
 
+**The first step.** The estimate compares two solves; when both step over a transient
+(h ≫ τ, e.g. the first step 1e-4 t_end of a run of 1e12 over a creep of 30) both land
+on the relaxed state, agree, and the transient is skipped unseen (the values right, the
+curve unresolved). A grid with ``transient_fraction`` f (every scene's grid made by
+:meth:`~dolfinx_cell.scene.TimeGrid.make`) therefore starts, at t = 0 and after every
+jump, from at most f·τ, τ the :func:`shortest_time_scale` of the response; the ×2 per
+pair growth bound then spaces the steps at most geometrically, a log-time resolution.
+
 **Must-hit times.** Load and parameter breakpoints, the scene's output times and t_end
 are landed on exactly: when the next one is within 2.5 h, the pair is stretched or
 shrunk to end on it (such a landing is the only step length off the ladder). At a load
@@ -51,9 +59,10 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
+from ..constitutive.materials import time_constants
 from ..errors import SolverError
 
-__all__ = ["Controller", "StepStats", "march"]
+__all__ = ["Controller", "StepStats", "march", "shortest_time_scale"]
 
 _GROWTH_LEVELS = 2  # most levels up per accepted pair (a factor 2)
 _SHRINK_LEVELS = 8  # most levels down per rejection (a factor 16)
@@ -66,6 +75,8 @@ class StepStats:
 
     rtol: float  # the relative tolerance asked for
     atol: float  # the absolute tolerance asked for
+    dt_first: float = 0.0  # the first step (at 0 and after each jump), base of the ladder
+    time_scale: float | None = None  # the response's shortest time scale (None: unknown)
     accepted: int = 0  # steps kept (two per accepted pair, zero-length jump steps excluded)
     rejected: int = 0  # pairs rejected by the error test and retried shorter
     solver_failures: int = 0  # pairs whose solve failed (Newton, contact) and were halved
@@ -80,7 +91,8 @@ class StepStats:
 
     def as_dict(self) -> dict[str, Any]:
         """The statistics as JSON-ready numbers."""
-        return {"rtol": self.rtol, "atol": self.atol, "steps": self.accepted,
+        return {"rtol": self.rtol, "atol": self.atol, "dt": self.dt_first,
+                "time_scale": self.time_scale, "steps": self.accepted,
                 "rejected": self.rejected, "solver_failures": self.solver_failures,
                 "companion_solves": self.companion_solves, "landings": self.landings,
                 "dt_smallest": self.dt_smallest if self.accepted else None,
@@ -184,6 +196,33 @@ def _targets(sim: Any, grid: Any) -> tuple[list[float], set[float]]:
     return sorted(times), jumps
 
 
+def _rises(hist: Any, t_end: float) -> list[float]:
+    """The lengths of the intervals between consecutive breakpoints of ``hist``, starting
+    before ``t_end``, over which its value changes (a ramp's rise; a hold is none)."""
+    bps = sorted(set(hist.breakpoints))
+    return [b - a for a, b in zip(bps[:-1], bps[1:])
+            if a < t_end and hist.left(b) != hist(a)]
+
+
+def shortest_time_scale(material: Any, histories: list[Any], t_end: float,
+                        load_driven: bool = False) -> float | None:
+    """The shortest time on which the response changes: the material's shortest
+    relaxation or retardation time (:func:`~dolfinx_cell.constitutive.materials.time_constants`,
+    at t = 0 and at every breakpoint, for remodeling) and the shortest rise of a history
+    (loads, walls, parameters) within [0, t_end]. A ``load_driven`` response (tractions
+    and no wall) creeps on the retardation times alone: a stiff branch's short relaxation
+    (the thesis's emulation of a dashpot, τ = η/big) does not show in it and is left out.
+
+    Returns:
+        The time, or None when nothing sets one (an elastic law under step loads; a law
+        whose parameters vary in space counts through its histories only).
+    """
+    bps = sorted({0.0} | {t for h in histories for t in h.breakpoints if 0.0 <= t <= t_end})
+    taus = list(time_constants(material, bps, relaxation=not load_driven) or ())
+    taus += [r for h in histories for r in _rises(h, t_end)]
+    return min(taus) if taus else None
+
+
 def march(sim: Any, observe: Any) -> list[float]:
     """March ``sim`` over its adaptive grid; ``observe()`` after the start and each kept
     step. Sets ``sim.stepping`` (a :class:`StepStats`).
@@ -200,9 +239,12 @@ def march(sim: Any, observe: Any) -> list[float]:
     stats = StepStats(float(grid.rtol), float(grid.atol))
     sim.stepping = stats
     targets, jumps = _targets(sim, grid)
-    dt0 = grid.dt
+    if grid.transient_fraction is not None:
+        stats.time_scale = shortest_time_scale(sim.scene.material, sim.histories(), grid.t_end,
+                                               load_driven=sim.scene.contact is None)
+    dt0 = stats.dt_first = grid.first_step(stats.time_scale)
     k_max = math.floor(2.0 * math.log2(grid.largest_step / dt0) + 1e-9)
-    dt_min = grid.smallest_step
+    dt_min = grid.step_limit(dt0)
     ctrl, pair = Controller(), _Pair(sim, stats)
     sim.t = 0.0
     visited = sim.visited  # kept on the simulation, so that a failed run reports its steps

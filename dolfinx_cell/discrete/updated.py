@@ -52,7 +52,7 @@ class UpdatedMeshSimulation(Simulation):
                              "displacement: its degree must equal the geometry's, got "
                              f"degree={sc.discretization.degree}, geometry order "
                              f"{msh.geometry.cmap.degree}")
-        nu = sc.material.nu
+        nu = self.history.nu
         self.du = fem.Function(self.V, name="increment")
         self.zero = fem.Function(self.V, name="zero")
         self.s_inf = self.rule.field((4,), "sigma_inf")

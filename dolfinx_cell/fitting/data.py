@@ -12,7 +12,9 @@ skipped, and a comment ``# units: t=s, displacement_um=µm`` states the units)::
 The observable's column is named after the scene's record column (``strain_zz``,
 ``strain_axis``, ``displacement_um``, …); ``sigma`` is one standard deviation of each
 value (> 0). A bad file is refused before any solve, in one line naming the file, the
-line and the column.
+line and the column. Only a regular file of at most :data:`MAX_BYTES` (64 MiB) is read
+(a FIFO, a device or a directory is refused before it is opened for reading, so nothing
+blocks or reads without end); a UTF-8 byte-order mark is dropped.
 
 Import-light (no dolfinx).
 """
@@ -21,12 +23,17 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Data", "DataError", "read_csv"]
+__all__ = ["MAX_BYTES", "Data", "DataError", "read_csv"]
+
+#: the largest data file read (bytes): a curve of 10⁶ points is about 40 MB
+MAX_BYTES = 64 * 2**20
 
 
 class DataError(ValueError):
@@ -72,6 +79,40 @@ def _units(comment: str) -> dict[str, str]:
     return out
 
 
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def _check_regular(path: Path, st: os.stat_result) -> None:
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a file")
+        raise DataError(f"{path}: not a regular file ({kind}); a data file must be a CSV file")
+    if st.st_size > MAX_BYTES:
+        raise DataError(f"{path}: {st.st_size} bytes is more than a data file may hold "
+                        f"({MAX_BYTES} bytes, 64 MiB)")
+
+
+def _read_bytes(path: Path) -> bytes:
+    """The file's bytes, if it is a regular file of at most :data:`MAX_BYTES` (checked
+    before reading, and again on the open file: non-blocking, so a FIFO put in its place
+    does not wait for a writer)."""
+    try:
+        _check_regular(path, os.stat(path))
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    with os.fdopen(fd, "rb") as f:
+        _check_regular(path, os.fstat(f.fileno()))
+        try:
+            raw = f.read(MAX_BYTES + 1)
+        except OSError as exc:
+            raise DataError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_BYTES:  # it grew after the check
+        raise DataError(f"{path}: more than a data file may hold ({MAX_BYTES} bytes, 64 MiB)")
+    return raw
+
+
 def read_csv(path: str | Path, observable: str | None = None,
              choices: tuple[str, ...] = ()) -> Data:
     """Read and check one curve.
@@ -87,9 +128,7 @@ def read_csv(path: str | Path, observable: str | None = None,
     path = Path(path)
     name = path.name
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise DataError(f"{name}: cannot read: {exc.strerror or exc}") from None
+        text = _read_bytes(path).decode("utf-8-sig")  # -sig: drop a byte-order mark
     except UnicodeDecodeError:
         raise DataError(f"{name}: not a text (UTF-8) file") from None
     units: dict[str, str] = {}

@@ -19,9 +19,23 @@ the frozen grid, where the objective is smooth; truncation O(h²) relative).
 
 **Uncertainty** at the optimum: the covariance C = s² (JᵀJ)⁻¹ in x, with
 s² = Σr²/(m − n) from the residual (m points, n parameters), 95 % intervals
-x ± t₀.₉₇₅,ₘ₋ₙ √C_ii mapped back to p (asymmetric for a log parameter), the correlation
+x ± t₀.₉₇₅,ₘ₋ₙ √C_ii mapped back to p (asymmetric for a log parameter; n counts the
+parameters with a sensitivity, see below), the correlation
 matrix and the condition number of JᵀJ. A pair correlated beyond 0.99, or an interval
 spanning more than a decade, is flagged as not identifiable from the data.
+
+**No sensitivity.** A parameter whose column of J is (numerically) zero is not determined
+by the data at all: (JᵀJ)⁻¹ does not exist in its direction, and a pseudo-inverse would
+report a zero variance, i.e. the interval [p, p]. Its sensitivity is ‖J_j‖ (in x = ln p;
+for a parameter fitted as it is, ‖J_j‖·|p|, the effect of a relative change, or of a unit
+change at p = 0). It is flagged as unidentifiable, with an undetermined (NaN; JSON null)
+interval, correlation and covariance, when it is at most :data:`SENSITIVITY_FLOOR` = √ε
+(≈ 1.5e-8) times the scale of the problem: the largest of ‖w·y‖ (the weighted fitted
+curve), ‖r‖ (the residual) and the other parameters' sensitivities. That floor is the
+round-off level of a central-difference column (a forward run's relative round-off,
+generously 10⁴ ε for steps × condition, divided by the step 10⁻⁴, is 2e-8), and a
+parameter below it would have to change by a factor e^{1/√ε} to move the curve by its own
+size. The other parameters' uncertainty is computed without it (and n does not count it).
 """
 
 from __future__ import annotations
@@ -39,12 +53,14 @@ from mpi4py import MPI
 from .data import Data
 from .model import ForwardModel, JointModel, free_parameters
 
-__all__ = ["FD_STEP", "FitResult", "fd_jacobian", "fit", "fit_curves", "jacobian",
-           "uncertainty"]
+__all__ = ["FD_STEP", "SENSITIVITY_FLOOR", "FitResult", "fd_jacobian", "fit", "fit_curves",
+           "insensitive", "jacobian", "uncertainty"]
 
 FD_STEP = 1e-4  # central-difference step in x
 CORRELATION_LIMIT = 0.99  # |ρ| beyond this: the pair is not separately identifiable
 DECADE = 10.0  # an interval wider than this ratio: the parameter is not identifiable
+#: a sensitivity at most this times the problem's scale is none (see the module docstring)
+SENSITIVITY_FLOOR = math.sqrt(sys.float_info.epsilon)
 
 
 @dataclass
@@ -111,20 +127,45 @@ def jacobian(model: ForwardModel | JointModel, x: np.ndarray, w: np.ndarray, tan
     return J, y
 
 
-def uncertainty(model: ForwardModel | JointModel, x: np.ndarray, J: np.ndarray, r: np.ndarray
-                ) -> dict[str, Any]:
-    """Covariance, intervals, correlation, condition number and flags at ``x``."""
+def insensitive(model: ForwardModel | JointModel, x: np.ndarray, J: np.ndarray, r: np.ndarray,
+                curve: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """The indices of the parameters the data do not depend on (see the module docstring),
+    every parameter's sensitivity, and the scale they were compared with.
+
+    Args:
+        model: the fit's model (its ``free`` parameters, in the order of J's columns).
+        x: the parameters (x = ln p for a log parameter).
+        J: ∂r/∂x at ``x``.
+        r: the weighted residual at ``x``.
+        curve: the weighted model values w·y at ``x`` (None: not part of the scale).
+    """
+    norms = np.linalg.norm(J, axis=0)
+    sens = np.array([nj if f.log else nj * (abs(f.from_x(float(v))) or 1.0)
+                     for f, v, nj in zip(model.free, x, norms)])
+    scale = max([float(np.linalg.norm(r)), *(() if curve is None else
+                                             (float(np.linalg.norm(curve)),)), *sens])
+    return np.flatnonzero(~(sens > SENSITIVITY_FLOOR * scale)), sens, scale
+
+
+def uncertainty(model: ForwardModel | JointModel, x: np.ndarray, J: np.ndarray, r: np.ndarray,
+                curve: np.ndarray | None = None) -> dict[str, Any]:
+    """Covariance, intervals, correlation, condition number and flags at ``x`` (``curve``:
+    the weighted model values w·y there, the scale of :func:`insensitive`)."""
     from scipy.stats import t as student
 
     m, n = J.shape
-    dof = m - n
+    none, sens, scale = insensitive(model, x, J, r, curve)
+    keep = np.setdiff1d(np.arange(n), none)
+    dof = m - len(keep)  # a parameter without sensitivity is not estimated
     s2 = float(r @ r / dof) if dof > 0 else math.nan
     JtJ = J.T @ J
     sv = np.linalg.svd(JtJ, compute_uv=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    inv = np.linalg.pinv(JtJ)
+    inv = np.full((n, n), math.nan)  # undetermined in the directions without sensitivity
+    inv[np.ix_(keep, keep)] = np.linalg.pinv(JtJ[np.ix_(keep, keep)])
     C = inv * s2
-    sd = np.sqrt(np.maximum(np.diag(C), 0.0))
+    with np.errstate(invalid="ignore"):
+        sd = np.sqrt(np.maximum(np.diag(C), 0.0))
     with np.errstate(divide="ignore", invalid="ignore"):  # independent of s² (> 0 or not)
         d = np.sqrt(np.maximum(np.diag(inv), 0.0))
         corr = inv / np.outer(d, d)
@@ -132,6 +173,12 @@ def uncertainty(model: ForwardModel | JointModel, x: np.ndarray, J: np.ndarray, 
     q = float(student.ppf(0.975, dof)) if dof > 0 else math.nan
     ci, flags = {}, []
     for i, f in enumerate(model.free):
+        if i in none:
+            ci[f.name] = [math.nan, math.nan]
+            flags.append(f"{f.name}: the data do not depend on it (sensitivity {sens[i]:.3g}, "
+                         f"not above {SENSITIVITY_FLOOR:.2g} × {scale:.3g}, the fit's scale): "
+                         "not identifiable; its interval is undetermined")
+            continue
         lo, hi = (_natural(f, x[i] - q * sd[i]), _natural(f, x[i] + q * sd[i]))
         if not f.log:
             lo, hi = min(lo, hi), max(lo, hi)
@@ -142,8 +189,8 @@ def uncertainty(model: ForwardModel | JointModel, x: np.ndarray, J: np.ndarray, 
             flags.append(f"{f.name}: its 95 % interval [{lo:.4g}, {hi:.4g}] spans more than "
                          "a decade: not identifiable from this data")
     if dof <= 0:
-        flags.append(f"{m} points for {n} parameters leave no residual to estimate the "
-                     "noise: the intervals are not defined")
+        flags.append(f"{m} points for {len(keep)} parameters leave no residual to estimate "
+                     "the noise: the intervals are not defined")
     for i in range(n):
         for j in range(i + 1, n):
             if abs(corr[i, j]) > CORRELATION_LIMIT:
@@ -263,7 +310,7 @@ def fit_curves(module: Any, curves: Sequence[tuple[Any, Data]], free: Sequence[s
     x = res.x
     J, _ = jacobian(model, x, w, tangent)
     r = residual(x)
-    unc = uncertainty(model, x, J, r)
+    unc = uncertainty(model, x, J, r, values(x) * w)
     seconds = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     sig = None if any(d.sigma is None for d in datas) else \
         np.concatenate([d.sigma for d in datas]).tolist()

@@ -2,7 +2,8 @@
 times out, on one frozen time grid.
 
 A scene module that can be fitted provides ``simulate(params, grid, comm) -> Record`` and
-``OBSERVABLES`` (the record's columns that data may hold). The grid is chosen once, at
+``OBSERVABLES`` (the record's columns that data may hold); :func:`fittable` is that test,
+and the command line offers ``fit`` for exactly those scenes. The grid is chosen once, at
 the starting point (the scene's own grid, adaptive by default, with the data's times
 added as instants) and frozen (:meth:`~dolfinx_cell.scene.TimeGrid.frozen`): every trial
 parameter set is evaluated on the same instants, so the objective is a smooth function
@@ -10,7 +11,10 @@ of the parameters, and the observable is computed exactly at the data's times (n
 interpolation).
 
 A positive parameter is fitted in log space, x = ln p (its bounds then default to
-p₀·10^{±3}); any other is fitted as it is (unbounded unless given).
+p₀·10^{±3}); any other is fitted as it is (unbounded unless given). Given bounds must be
+values the scene's ``Params`` admits (``--bounds E=-1:1`` is refused: E must be > 0); a
+positive parameter with an admitted lower bound ≤ 0 (E0 ≥ 0) is fitted as it is. A free
+field must admit values near its start (an unused field admits none).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from mpi4py import MPI
 from ..scene import TimeGrid
 from .data import Data
 
-__all__ = ["ForwardModel", "FreeParameter", "JointModel"]
+__all__ = ["ForwardModel", "FreeParameter", "JointModel", "fittable", "free_parameters"]
 
 #: default bounds of a log-space parameter: start / SPAN … start · SPAN
 SPAN = 1e3
@@ -58,14 +62,46 @@ class FreeParameter:
         return self.lower, self.upper
 
 
+def fittable(module: Any) -> bool:
+    """Whether a scene module declares what a fit needs: ``simulate`` and a non-empty
+    ``OBSERVABLES``."""
+    return callable(getattr(module, "simulate", None)) and bool(getattr(module, "OBSERVABLES",
+                                                                         ()))
+
+
+def _admissible(params: Any, name: str, which: str, value: float) -> None:
+    """Refuse a bound that is not a value of ``name`` the scene's Params admits."""
+    try:
+        dataclasses.replace(params, **{name: value})
+    except ValueError as exc:
+        raise ValueError(f"the {which} bound {value:g} of {name} is not an admissible value: "
+                         f"{' '.join(str(exc).split())}") from None
+
+
+def _movable(params: Any, name: str, v: float) -> None:
+    """Refuse a field that admits no value near its start on either side (one the scene
+    does not use with these options: any other value is refused)."""
+    errors = []
+    for near in (v * (1 + 1e-6), v * (1 - 1e-6)) if v else (1e-6, -1e-6):
+        try:
+            dataclasses.replace(params, **{name: near})
+            return
+        except ValueError as exc:
+            errors.append(" ".join(str(exc).split()))
+    raise ValueError(f"free parameter {name} cannot be varied from its start {v:g}: "
+                     f"{errors[0]}")
+
+
 def free_parameters(params: Any, free: Sequence[str],
                     bounds: Mapping[str, tuple[float, float]] | None = None
                     ) -> list[FreeParameter]:
     """The free parameters, checked against the fields of ``params``.
 
     Raises:
-        ValueError: an unknown, repeated or non-real field, or bounds that exclude the
-            start or do not belong to a free parameter.
+        ValueError: an unknown, repeated or non-real field, one that cannot be varied
+            (unused with the scene's options), or bounds that exclude the start, are not
+            admissible values of the field (a positive-only field's bound ≤ 0) or do not
+            belong to a free parameter.
     """
     types = {f.name: str(f.type) for f in dataclasses.fields(params)}
     names = set(types)
@@ -86,7 +122,11 @@ def free_parameters(params: Any, free: Sequence[str],
                              "real-valued fields can be fitted; give a None field its "
                              "starting value)")
         v = float(v)
+        _movable(params, name, v)
         lo, hi = bounds.pop(name, (None, None))
+        for which, b in (("lower", lo), ("upper", hi)):
+            if b is not None:  # the bounds given, before they choose the scale
+                _admissible(params, name, which, float(b))
         log = v > 0 and (lo is None or lo > 0)
         lo = (v / SPAN if log else -math.inf) if lo is None else float(lo)
         hi = (v * SPAN if log else math.inf) if hi is None else float(hi)

@@ -133,7 +133,7 @@ class TangentObserver:
                 standin[coef] = q.function
         R = ufl.replace(R, standin) if standin else R
         coefs = {n: standin.get(c, c) for n, c in h.scalar_coefficients().items()}
-        nu = sim.material.nu
+        nu = sim.history.nu
         dS = sim.kin.stress_increment
         self._ds_fwd = self._evaluator(dS(sim.u, sim.u_old, nu)) if self.pars[0].dh else None
         for p in self.pars:

@@ -1,20 +1,20 @@
-"""Output: atomic JSON/CSV files and an XDMF writer for ParaView.
+"""Output: atomic JSON/CSV/text files, figures, and the check of an output folder.
 
 The atomic rule
 ---------------
 No run may leave a half-written file under a name where a good file was (or will be).
+:func:`write_json` and :func:`write_csv` write on rank 0 into a temporary file in the
+target folder and move it into place with :func:`os.replace` (atomic on POSIX within one
+file system), so a reader sees either the old file or the complete new one. The XDMF/HDF5
+pair follows the same rule (:mod:`.xdmf`).
 
-* :func:`write_json` and :func:`write_csv` write on rank 0 into a temporary file in the
-  target folder and move it into place with :func:`os.replace` (atomic on POSIX within
-  one file system), so a reader sees either the old file or the complete new one.
-* XDMF is written incrementally (a mesh, then one block of fields per output time), so
-  that a crashed run keeps everything written so far. dolfinx's ``XDMFFile`` writes to
-  the name it is given and puts that ``.h5`` name into the ``.xdmf`` text, so
-  :class:`XDMFWriter` writes ``<name>.partial.xdmf`` / ``<name>.partial.h5`` (readable on
-  their own while the run goes on or after a crash) and, at a clean close, moves the
-  ``.h5`` to ``<name>.h5`` and rewrites the small ``.xdmf`` text with the new ``.h5``
-  reference into ``<name>.xdmf`` through a temporary file. The final names therefore
-  only ever hold a finished output.
+Failures
+--------
+A file that cannot be written (a full disk, a removed folder) raises :class:`OutputError`
+(an ``OSError``) on every rank with one line that names the file and the reason, never a
+deadlock of the ranks that wait for rank 0. :func:`check_writable` refuses, before any
+solve, a folder that cannot be created or written or whose file system has less than
+:data:`MIN_FREE` bytes free.
 """
 
 from __future__ import annotations
@@ -29,20 +29,25 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from dolfinx import fem
 from mpi4py import MPI
 
-from .. import compat
-from ..constitutive.kinematics import von_mises
-
 __all__ = [
-    "XDMFWriter", "check_writable", "geometry_degree", "save_figure", "to_json", "write_csv",
+    "MIN_FREE", "OutputError", "check_writable", "save_figure", "to_json", "write_csv",
     "write_json", "write_text",
 ]
 
 
+#: the free space an output folder needs before a run starts (bytes)
+MIN_FREE = 1 << 20
+
+
+class OutputError(OSError):
+    """A file could not be written (the message names it and says why)."""
+
+
 def check_writable(folder: str | os.PathLike, comm: MPI.Comm = MPI.COMM_WORLD) -> Path:
-    """Create ``folder`` if needed and check that files can be created in it.
+    """Create ``folder`` if needed and check that files can be created in it and that its
+    file system has at least :data:`MIN_FREE` bytes free.
 
     Called before any solve, so a bad output folder costs nothing.
 
@@ -57,6 +62,9 @@ def check_writable(folder: str | os.PathLike, comm: MPI.Comm = MPI.COMM_WORLD) -
             fd, probe = tempfile.mkstemp(prefix=".probe-", dir=path)
             os.close(fd)
             os.unlink(probe)
+            free = _free_bytes(path)
+            if free is not None and free < MIN_FREE:
+                err = f"its file system is full: {free // 1024} KiB free"
         except OSError as exc:
             err = exc.strerror or type(exc).__name__
     err = comm.bcast(err, root=0)
@@ -65,23 +73,59 @@ def check_writable(folder: str | os.PathLike, comm: MPI.Comm = MPI.COMM_WORLD) -
     return path
 
 
+def _free_bytes(folder: Path) -> int | None:
+    """The bytes an unprivileged user may still write on ``folder``'s file system."""
+    try:
+        st = os.statvfs(folder)
+    except (OSError, AttributeError):
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+def output_error(path: Path, exc: BaseException) -> OutputError:
+    """An :class:`OutputError` for ``path`` from a library's failure ``exc`` (whose
+    message rarely says why): a full file system or a missing folder if that is so."""
+    free = _free_bytes(path.parent)
+    if not path.parent.is_dir():
+        reason = f"its folder '{path.parent}' no longer exists"
+    elif free is not None and free < MIN_FREE:
+        reason = f"its file system is full ({free // 1024} KiB free)"
+    else:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+    return OutputError(f"cannot write '{path}': {reason}")
+
+
 def write_text(path: str | os.PathLike, text: str, comm: MPI.Comm = MPI.COMM_WORLD) -> None:
-    """Write ``text`` to ``path`` atomically (rank 0 writes; every rank waits)."""
+    """Write ``text`` to ``path`` atomically (rank 0 writes; every rank waits).
+
+    Raises:
+        OutputError: on every rank, if rank 0 could not write the file (the old file, if
+            any, is untouched).
+    """
+    err: OutputError | None = None
     if comm.rank == 0:
-        target = Path(path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
         try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-    comm.barrier()
+            write_atomic(Path(path), text)
+        except OSError as exc:
+            err = OutputError(f"cannot write '{path}': {exc.strerror or exc}")
+    err = comm.bcast(err, root=0) if comm.size > 1 else err
+    if err is not None:
+        raise err
+
+
+def write_atomic(target: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 def _jsonable(obj: Any) -> Any:
@@ -155,125 +199,3 @@ def save_figure(fig: Any, path: str | os.PathLike, tight: bool = True, dpi: int 
         plt.close(fig)
         if tmp.exists():
             tmp.unlink()
-
-
-def geometry_degree(mesh: Any) -> int:
-    """Polynomial degree of the mesh's coordinate element (2 for curved quadratic cells)."""
-    return int(mesh.geometry.cmap.degree)
-
-
-class XDMFWriter:
-    """Write a mesh once and fields at chosen times into one XDMF/HDF5 pair.
-
-    Every field is interpolated into a Lagrange space of the mesh's geometric degree
-    (scalar or 2-vector), the only kind dolfinx's XDMF writer accepts on both 0.5 and
-    0.9. Use as a context manager::
-
-        with XDMFWriter(folder / "sphere.xdmf", mesh) as xw:
-            xw.write(t, u, stress=sim.stress(), extra={"E": expr})
-
-    Args:
-        path: final ``.xdmf`` file name (the ``.h5`` sits next to it).
-        mesh: the dolfinx mesh.
-    """
-
-    def __init__(self, path: str | os.PathLike, mesh: Any):
-        from dolfinx.io import XDMFFile
-
-        self.path = Path(path)
-        if self.path.suffix != ".xdmf":
-            raise ValueError(f"XDMF file name must end in .xdmf, got path='{path}'")
-        self.mesh = mesh
-        self.comm = mesh.comm
-        stem = self.path.with_suffix("")
-        self.partial = Path(f"{stem}.partial.xdmf")
-        self.degree = geometry_degree(mesh)
-        self._V = compat.create_vector_space(mesh, "Lagrange", self.degree)
-        self._S = compat.create_scalar_space(mesh, "Lagrange", self.degree)
-        self._ipts = compat.interpolation_points(self._S)
-        self._out: dict[str, Any] = {}
-        self._expr: dict[str, Any] = {}
-        self._file = XDMFFile(self.comm, str(self.partial), "w")
-        self._file.write_mesh(mesh)
-        self.closed = False
-
-    def _field(self, name: str, vector: bool) -> Any:
-        if name not in self._out:
-            self._out[name] = fem.Function(self._V if vector else self._S, name=name)
-        return self._out[name]
-
-    def _interpolate(self, name: str, value: Any, vector: bool) -> Any:
-        f = self._field(name, vector)
-        if isinstance(value, fem.Function):
-            f.interpolate(value)
-        else:  # a UFL expression: compiled once per name, evaluated at the nodes
-            if name not in self._expr:
-                self._expr[name] = compat.compile_expression(value, self._ipts)
-            f.interpolate(self._expr[name])
-        f.x.scatter_forward()
-        return f
-
-    def write(
-        self,
-        t: float,
-        displacement: Any,
-        stress: Any | None = None,
-        extra: dict[str, Any] | None = None,
-    ) -> None:
-        """Write the fields of time ``t`` and flush them to disk.
-
-        Args:
-            t: time stamp.
-            displacement: the displacement Function (any degree).
-            stress: UFL 3x3 stress tensor; its von Mises value is written as ``von_mises``.
-            extra: further scalar fields, name -> Function or UFL expression
-                (e.g. material parameter fields).
-        """
-        if self.closed:
-            raise ValueError(f"XDMF file '{self.path}' is already closed")
-        fields = [self._interpolate("displacement", displacement, True)]
-        if stress is not None:
-            fields.append(self._interpolate("von_mises", von_mises(stress), False))
-        for name, value in (extra or {}).items():
-            if name == "displacement" or (name == "von_mises" and stress is not None):
-                raise ValueError(f"extra field name {name!r} is reserved")
-            fields.append(self._interpolate(name, value, False))
-        for f in fields:
-            self._file.write_function(f, float(t))
-        # dolfinx saves the XML after every write; the HDF5 data follow with the flush.
-        flush = getattr(self._file, "flush", None)
-        if flush is not None:
-            flush()
-
-    def close(self) -> None:
-        """Close the file and move the finished pair to its final names."""
-        if self.closed:
-            return
-        self._file.close()
-        self.closed = True
-        if self.comm.rank == 0:
-            old_h5 = self.partial.with_suffix(".h5")
-            new_h5 = self.path.with_suffix(".h5")
-            text = self.partial.read_text(encoding="utf-8").replace(old_h5.name, new_h5.name)
-            os.replace(old_h5, new_h5)
-        else:
-            text = ""
-        write_text(self.path, text, self.comm)
-        if self.comm.rank == 0:
-            self.partial.unlink()
-        self.comm.barrier()
-
-    def abandon(self) -> None:
-        """Close without renaming: the ``.partial`` pair keeps what was written."""
-        if not self.closed:
-            self._file.close()
-            self.closed = True
-
-    def __enter__(self) -> XDMFWriter:
-        return self
-
-    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abandon()

@@ -9,6 +9,10 @@ closes the XDMF/HDF5 pair and writes the steps computed so far, and the command 
 with status 130 (SIGINT) or 143 (SIGTERM). Under ``mpirun``, Ctrl-C reaches the ranks as
 SIGTERM.
 
+The runner keeps the handlers installed while it writes the run's files, so a signal
+that arrives then cannot cut the publication of the set in half; once the set is out,
+:meth:`DeferredSignals.raise_pending` ends the run with a message that says so.
+
 Handlers are installed only in the main thread and restored on exit; a second signal of
 the same kind while the first is pending ends the process at once (the usual escape).
 """
@@ -68,3 +72,15 @@ class DeferredSignals:
         if signum:
             name = signal.Signals(signum).name
             raise Interrupted(signum, f"interrupted by {name} at t={t:.6g}")
+
+    def raise_pending(self, when: str) -> None:
+        """Raise :class:`Interrupted` on every rank if any rank received a signal, with
+        the message ``interrupted by <SIGNAL> <when>``.
+
+        Args:
+            when: what had happened (e.g. ``after the run completed; its files are
+                complete``).
+        """
+        signum = self.comm.allreduce(self.pending, op=MPI.MAX)
+        if signum:
+            raise Interrupted(signum, f"interrupted by {signal.Signals(signum).name} {when}")

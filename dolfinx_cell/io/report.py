@@ -66,8 +66,10 @@ def fit_table(r: dict[str, Any]) -> str:
     width = max(len(n) for n in r["free"])
     for n in r["free"]:
         lo, hi = r["ci95"][n]
-        lines.append(f"  {n:<{width}}  {_fmt(r['estimates'][n])}   95 % [{_fmt(lo)}, "
-                     f"{_fmt(hi)}]   ({r['sensitivity_method'][n]})")
+        known = all(isinstance(v, (int, float)) and not math.isnan(v) for v in (lo, hi))
+        span = f"[{_fmt(lo)}, {_fmt(hi)}]" if known else "undetermined"  # NaN or None
+        lines.append(f"  {n:<{width}}  {_fmt(r['estimates'][n])}   95 % {span}   "
+                     f"({r['sensitivity_method'][n]})")
     lines.append(f"  cost {_fmt(r['cost'])}, {r['iterations']} iterations, "
                  f"{r['forward_runs']} forward runs, {r['seconds']:.1f} s"
                  + ("" if r["success"] else f"; not converged: {r['message']}"))
@@ -90,3 +92,11 @@ def warnings(result: dict[str, Any]) -> Iterable[str]:
         yield (f"the largest principal strain reached {_fmt(e)}, above --strain-limit "
                f"{_fmt(limit)}{when}: small-strain results are not predictions there "
                "(use --kinematics finite-strain)")
+    frac, limit = result.get("penetration_of_travel"), result.get("penetration_limit")
+    if isinstance(frac, float) and isinstance(limit, float) and frac > limit:
+        params = result.get("params") or {}
+        why = (f"the penalty is too soft; raise --penalty-factor (now "
+               f"{_fmt(params.get('penalty_factor'))}) or use --contact lagrange"
+               if params.get("contact") == "penalty" else "the wall is not held")
+        yield (f"the body penetrates the wall by {_fmt(result.get('max_penetration_um'))} µm, "
+               f"{100 * frac:.3g} % of the plate travel (above {100 * limit:g} %): {why}")

@@ -57,6 +57,7 @@ from ..validation import (
     RTOL_DEFAULT,
     check_int,
     check_magnitudes,
+    check_mesh_cells,
     check_nu,
     check_steps,
     check_unused,
@@ -172,6 +173,7 @@ class BlockParams:
         if self.h * self.width > min(self.width, self.height):
             raise ValueError(f"h (a fraction of width) must not exceed min(1, height/width), "
                              f"got h={self.h}")
+        check_mesh_cells("rectangle", self.h, width=1.0, height=self.height / self.width)
         check_int("degree", self.degree, 1, DEGREE_MAX)
         if isinstance(self.grade, bool) or not (isinstance(self.grade, int) and self.grade >= 0):
             raise ValueError(f"grade must be an integer >= 0, got grade={self.grade}")

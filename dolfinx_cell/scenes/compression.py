@@ -13,6 +13,10 @@ Observables: the plate force F (the wall's reaction, positive in compression), t
 contact radius a (the largest current r of a node in contact) and the plate travel d.
 The small-approach reference is Hertz's sphere on a rigid flat,
 F_H = (4/3) E/(1 − ν²) √R d^{3/2}, a = √(R d), reported beside the computed force.
+The summary reports the largest penetration, in µm and as a fraction of the full plate
+travel (``penetration_of_travel``); above :data:`PENETRATION_LIMIT` (1 %) the command
+line warns that the penalty is too soft (a small ``--penalty-factor``; the multipliers
+leave round-off).
 
 Units: µm, s, Pa; forces in nN (1 Pa·µm² = 1 pN). Mesh sizes are fractions of R.
 """
@@ -47,15 +51,21 @@ from ..validation import (
     RTOL_DEFAULT,
     check_int,
     check_magnitudes,
+    check_mesh_cells,
     check_nu,
     check_steps,
     check_unused,
 )
 
-__all__ = ["OBSERVABLES", "CompressionParams", "Params", "compression_material",
-           "compression_scene", "hertz", "observe", "run", "run_compression", "simulate"]
+__all__ = ["OBSERVABLES", "PENETRATION_LIMIT", "CompressionParams", "Params",
+           "compression_material", "compression_scene", "hertz", "observe", "run",
+           "run_compression", "simulate"]
 
 PN_PER_NN = 1e3
+#: width of the band over which the mesh size grows from h_surface to h, / R
+REFINE_WIDTH = 0.3
+#: the largest penetration, as a fraction of the plate travel, before a run warns
+PENETRATION_LIMIT = 0.01
 MODELS = ("elastic", "kv", "sls")
 
 
@@ -111,6 +121,7 @@ class CompressionParams:
         if self.h > 1.0 or self.h_surface > self.h:
             raise ValueError(f"need h_surface <= h <= 1 (fractions of the radius), got "
                              f"h={self.h}, h_surface={self.h_surface}")
+        check_mesh_cells("quarter_disk", self.h, self.h_surface, REFINE_WIDTH)
         check_int("degree", self.degree, 1, 2)
         check_steps(self.dt, self.rtol, self.t_ramp, " (t_ramp)")
         if self.contact not in CONTACT_METHODS:
@@ -142,7 +153,7 @@ def compression_scene(p: CompressionParams, outputs: Outputs = Outputs()) -> Sce
         geometry=Geometry("quarter_disk", {"radius": R},
                           MeshSpec(h=p.h * R,
                                    h_surface=p.h_surface * R if p.h_surface < p.h else None,
-                                   refine_width=0.3 * R, order=2)),
+                                   refine_width=REFINE_WIDTH * R, order=2)),
         material=compression_material(p),
         loads=(),
         constraints=(Symmetry("axis", 0), Symmetry("equator", 1)),
@@ -181,6 +192,8 @@ def summarize(p: CompressionParams, rec: Record) -> dict[str, Any]:
     rows = rec.rows
     at_ramp = next(r for r in rows if r["t"] >= p.t_ramp * (1 - 1e-12))
     c = rec.simulation.counters
+    pen_um = max(r["max_penetration_um"] for r in rows)
+    travel = max(r["travel_um"] for r in rows)  # the full travel, approach · R
     return {
         "params": asdict(p),
         "travel_um": at_ramp["travel_um"],
@@ -188,7 +201,10 @@ def summarize(p: CompressionParams, rec: Record) -> dict[str, Any]:
         "contact_radius_um": at_ramp["contact_radius_um"],
         "hertz_force_nN": at_ramp["hertz_force_nN"],
         "final_force_nN": rows[-1]["force_nN"],
-        "max_penetration": max(r["max_penetration_um"] for r in rows) / p.radius,
+        "max_penetration": pen_um / p.radius,
+        "max_penetration_um": pen_um,
+        "penetration_of_travel": pen_um / travel if travel > 0 else 0.0,
+        "penetration_limit": PENETRATION_LIMIT,
         "kinematics": p.kinematics,
         "kinematics_reason": kinematics_reason(p.kinematics, "finite-strain",
                                                "the compression is tens of percent of R"),
@@ -238,6 +254,7 @@ REPORT = (("travel_um", "plate travel at the end of the ramp", "µm"),
           ("contact_radius_um", "contact radius", "µm"),
           ("final_force_nN", "plate force at t_end", "nN"),
           ("max_penetration", "largest penetration / R", ""),
+          ("penetration_of_travel", "  / plate travel", ""),
           ("run_time_s", "run time", "s"))
 SERIES = ("series",)
 Params = CompressionParams

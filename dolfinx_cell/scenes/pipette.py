@@ -13,15 +13,18 @@ model lowers E by ``drop_E`` and η by ``drop_eta`` linearly over [0, τ], then 
 
 Observables (Fig. 5.5): *displacement*, the trailing edge's (0, −R) axial travel;
 *deformed length* D = 2R + u_z(0, R) − u_z(0, −R); the contact length along the wall;
-the peak contact pressure. Small-strain kinematics: see docs/pipette.md for what that
-means at the large strains of this experiment.
+the peak contact pressure. Kinematics: finite strain by default (the neutrophil's
+strains are of order one); ``kinematics="small-strain"`` (see docs/pipette.md for what it
+means at these strains) and ``"updated"`` (the thesis's moving-mesh scheme) are the
+alternatives.
 
-Validity (:mod:`dolfinx_cell.discrete.deformation`): at every output time the largest principal
-strain magnitude (``max_strain``) is compared with ``strain_limit`` (default 0.1, ~5 %
-from Green–Lagrange); ``small_strain_valid`` turns false from the first time it is
-exceeded. An inverted cell (D ≤ 0 or det(I + ∇u) ≤ 0 at a quadrature point) or a leading
-edge past the cone apex stops the run with :class:`ValidityStop` (one line naming the
-time); the files written so far stay readable. Files and figure: :mod:`.pipette_output`.
+Validity (:mod:`dolfinx_cell.discrete.deformation`): with small-strain kinematics, at every
+output time the largest principal strain magnitude (``max_strain``) is compared with
+``strain_limit`` (default 0.1, ~5 % from Green–Lagrange); ``small_strain_valid`` turns
+false from the first time it is exceeded. An inverted cell (D ≤ 0 or det(I + ∇u) ≤ 0
+at a quadrature point) or a leading edge past the cone apex stops the run with
+:class:`ValidityStop` (one line naming the time); the files written so far stay
+readable. Files and figure: :mod:`.pipette_output`.
 """
 
 from __future__ import annotations
@@ -53,7 +56,14 @@ from ..scene import (
     Scene,
     TimeGrid,
 )
-from ..validation import RTOL_DEFAULT, check_magnitudes, check_nu, check_steps, check_unused
+from ..validation import (
+    RTOL_DEFAULT,
+    check_magnitudes,
+    check_mesh_cells,
+    check_nu,
+    check_steps,
+    check_unused,
+)
 from .pipette_output import ShapeAlbum, deformed_triangles
 
 __all__ = [
@@ -75,6 +85,8 @@ __all__ = [
 ]
 
 DYN_PER_CM2 = 0.1  # Pa
+#: width of the band over which the mesh size grows from h_surface to h, / R
+REFINE_WIDTH = 0.3
 
 
 @dataclass(frozen=True)
@@ -154,6 +166,7 @@ class PipetteParams:
         if self.h > 1.0 or self.h_surface > self.h:
             raise ValueError(f"need h_surface <= h <= 1 (fractions of the radius), got "
                              f"h={self.h}, h_surface={self.h_surface}")
+        check_mesh_cells("half_disk", self.h, self.h_surface, REFINE_WIDTH)
         check_steps(self.dt, self.rtol, self.t_hold, " (t_hold)")
         if self.dt is not None and self.dt_min > self.dt:
             raise ValueError(f"need dt_min <= dt, got dt={self.dt}, dt_min={self.dt_min}")
@@ -224,7 +237,7 @@ def pipette_scene(p: PipetteParams, outputs: Outputs = Outputs()) -> Scene:
         geometry=Geometry("half_disk", {"radius": p.radius},
                           MeshSpec(h=p.h * p.radius,
                                    h_surface=p.h_surface * p.radius if p.h_surface < p.h else None,
-                                   refine_width=0.3 * p.radius, order=2)),
+                                   refine_width=REFINE_WIDTH * p.radius, order=2)),
         material=pipette_material(p),
         loads=(NormalTraction(("surface_lower",), -p.dp_initial * DYN_PER_CM2,
                               _pressure_history(p), label="driving pressure ΔP"),),

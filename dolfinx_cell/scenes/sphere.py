@@ -16,7 +16,7 @@ from mpi4py import MPI
 
 from .. import compat, runner
 from ..analytic.sphere import sphere_solution
-from ..constitutive.kinematics import KINEMATICS, kinematics_reason, von_mises
+from ..constitutive.kinematics import check_finite_strain_nu, kinematics_reason, von_mises
 from ..constitutive.materials import elastic
 from ..discrete.loads import NormalTraction, Symmetry, cos_power_profile
 from ..discrete.observables import AxisStrains
@@ -30,11 +30,17 @@ from ..validation import (
     check_finite,
     check_int,
     check_magnitudes,
+    check_mesh_cells,
     check_nu,
     check_positive,
 )
 
 FORMULATIONS = ("displacement", "mixed")
+#: width of the band over which the mesh size grows from h_surface to h, / R
+REFINE_WIDTH = 0.5
+#: the sphere is one static solve, so it offers no ``updated`` (the thesis's scheme moves
+#: the mesh step by step, which needs a time-dependent scene)
+KINEMATICS = ("small-strain", "finite-strain")
 
 __all__ = [
     "Params",
@@ -65,7 +71,7 @@ class SphereParams:
     degree: int = 3  # Lagrange degree (P3 default: see docs/validation.md)
     order: int = 2  # geometric order of the cells (2: curved surface)
     formulation: str = choice("displacement", FORMULATIONS)  # displacement | mixed (u–p)
-    kinematics: str = choice("small-strain", tuple(KINEMATICS))  # small-strain | finite-strain
+    kinematics: str = choice("small-strain", KINEMATICS)  # small-strain | finite-strain
 
     def __post_init__(self) -> None:
         self.validate()
@@ -86,11 +92,18 @@ class SphereParams:
         if self.h_surface is not None and not 0 < self.h_surface <= self.h:
             raise ValueError(
                 f"h_surface must lie in (0, h={self.h}], got h_surface={self.h_surface}")
+        check_mesh_cells("quarter_disk", self.h, self.h_surface, REFINE_WIDTH)
         check_int("degree", self.degree, 1, DEGREE_MAX)
         check_int("order", self.order, 1, 2)
         if self.formulation not in FORMULATIONS:
             raise ValueError(f"formulation must be one of {FORMULATIONS}, got "
                              f"formulation={self.formulation!r}")
+        if self.kinematics not in KINEMATICS:
+            raise ValueError(f"kinematics must be one of {KINEMATICS} (the sphere is one static "
+                             "solve; the updated-mesh scheme needs a time-dependent scene), "
+                             f"got kinematics={self.kinematics!r}")
+        check_finite_strain_nu(self.kinematics, self.nu, self.formulation,
+                               "small-strain kinematics with --formulation mixed")
 
     @property
     def E(self) -> float:
@@ -104,7 +117,7 @@ def sphere_scene(p: SphereParams = SphereParams(), outputs: Outputs = Outputs())
     return Scene(
         name="sphere",
         geometry=Geometry("quarter_disk", {"radius": R},
-                          MeshSpec(h=p.h * R, h_surface=hs, refine_width=0.5 * R,
+                          MeshSpec(h=p.h * R, h_surface=hs, refine_width=REFINE_WIDTH * R,
                                    order=p.order)),
         material=elastic(p.E, p.nu),
         loads=(NormalTraction(("surface",), cos_power_profile(p.sigma0, p.n), label="σ0 cosⁿθ"),),

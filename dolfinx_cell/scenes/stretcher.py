@@ -42,7 +42,7 @@ from ..discrete.observables import AxisStrains, SpringVonMises
 from ..meshes import MeshSpec
 from ..runner import Record
 from ..scene import Discretization, Geometry, Outputs, Scene, TimeGrid
-from .stretcher_params import FORMS, PARAMETER_SETS, REMODEL_FIELDS, StretcherParams
+from .stretcher_params import FORMS, PARAMETER_SETS, REFINE_WIDTH, REMODEL_FIELDS, StretcherParams
 
 __all__ = [
     "FORMS",
@@ -103,7 +103,7 @@ def stretcher_scene(p: StretcherParams = StretcherParams(), outputs: Outputs | N
     return Scene(
         name="stretcher",
         geometry=Geometry("quarter_disk", {"radius": R},
-                          MeshSpec(h=p.h * R, h_surface=hs, refine_width=0.3 * R, order=2,
+                          MeshSpec(h=p.h * R, h_surface=hs, refine_width=REFINE_WIDTH * R, order=2,
                                    interfaces=radii)),
         material=material if material is not None else stretcher_material(p),
         loads=(NormalTraction(("surface",), cos_power_profile(p.sigma0, p.n),
@@ -198,8 +198,8 @@ def run_stretcher(p: StretcherParams = StretcherParams(), out: str | Path | None
     obs = StretcherObserver(p, keep_map)
     fields: dict[str, Any] = {"von_mises_spring": lambda s: obs.vm.cell_average()}
     for name in ("k", "eta1", "eta2"):
-        if name in scene.material.extra:
-            fields[name] = lambda s, name=name: s.parameter(name)
+        if name in scene.material.extra:  # with the mesh attached: a uniform field too
+            fields[name] = lambda s, name=name: s.ctx.expression(scene.material.extra[name])
     rec = runner.run(scene, [obs], out, comm, fields=fields,
                      summarize=lambda r: summarize(p, obs, r),
                      finish=lambda r, folder, stem: plot_strains(folder, r.summary, stem))

@@ -21,12 +21,16 @@ from ..validation import (
     check_even_n,
     check_int,
     check_magnitudes,
+    check_mesh_cells,
     check_nu,
     check_steps,
     check_unused,
 )
 
-__all__ = ["FORMS", "PARAMETER_SETS", "REMODEL_FIELDS", "StretcherParams"]
+__all__ = ["FORMS", "PARAMETER_SETS", "REFINE_WIDTH", "REMODEL_FIELDS", "StretcherParams"]
+
+#: width of the band over which the mesh size grows from h_surface to h, / R
+REFINE_WIDTH = 0.3
 
 #: name -> {"cortex": (k, η1, η2), "cyto": (k, η1, η2), "remodel": None | (η1 cortex final,
 #: η1 cyto final, τ1, τ2)}; Pa and Pa·s.
@@ -121,6 +125,7 @@ class StretcherParams:
         if self.h_surface is not None and not 0 < self.h_surface <= self.h:
             raise ValueError(
                 f"h_surface must lie in (0, h={self.h}], got h_surface={self.h_surface}")
+        check_mesh_cells("quarter_disk", self.h, self.h_surface, REFINE_WIDTH)
         check_int("degree", self.degree, 1, DEGREE_MAX)
         if self.quadrature_degree is not None:
             check_int("quadrature_degree", self.quadrature_degree, 1, 4 * DEGREE_MAX)
