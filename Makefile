@@ -7,13 +7,18 @@ CODENAME := $(shell . /etc/os-release && echo $$VERSION_CODENAME)
 VENV ?= .venv-$(CODENAME)
 PY := $(VENV)/bin/python
 OUT ?= results
-DEB_PKGS := python3-dolfinx python3-gmsh python3-pytest python3-matplotlib python3-scipy \
-            python3-h5py python3-venv python3-pip python3-setuptools python3-wheel
+DEB_PKGS := python3-dolfinx python3-gmsh python3-pytest python3-pytest-xdist python3-matplotlib \
+            python3-scipy python3-h5py python3-venv python3-pip python3-setuptools python3-wheel
+# pytest workers (pytest-xdist): one per core by default; TEST_WORKERS=0 runs in one process
+TEST_WORKERS ?= auto
 
 # Open MPI refuses root without these; harmless otherwise.
 export OMPI_ALLOW_RUN_AS_ROOT := 1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM := 1
 export OMPI_MCA_rmaps_base_oversubscribe := 1
+# a rank waiting in MPI yields its core instead of spinning: the test workers and the
+# two-rank runs they start share the machine's cores
+export OMPI_MCA_mpi_yield_when_idle := 1
 
 .PHONY: all deps venv run test quick-run lint clean
 
@@ -48,7 +53,7 @@ run: venv
 
 test: venv
 	@$(PY) -c "import dolfinx; print('dolfinx', dolfinx.__version__, 'on Debian', open('/etc/debian_version').read().strip())"
-	$(PY) -m pytest -q -p no:cacheprovider
+	$(PY) -m pytest -q -p no:cacheprovider -n $(TEST_WORKERS)
 
 # Style and type checks (ruff and mypy are not Debian-packaged at the versions used here:
 # `$(PY) -m pip install ruff mypy` once, then `make lint`).

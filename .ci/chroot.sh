@@ -19,7 +19,7 @@ case "$native" in
 esac
 cache=${DOLFINX_CELL_CHROOT_CACHE:-/var/cache/dolfinx_cell}
 root="$cache/chroot-$other"
-pkgs="python3-dolfinx python3-gmsh python3-pytest python3-matplotlib python3-scipy python3-venv python3-pip python3-setuptools python3-wheel python3-h5py make openssh-client"
+pkgs="python3-dolfinx python3-gmsh python3-pytest python3-pytest-xdist python3-matplotlib python3-scipy python3-venv python3-pip python3-setuptools python3-wheel python3-h5py make openssh-client"
 
 mirror() {
   # First 'debian' archive URI in the machine's apt sources (deb822 or one-line form).
@@ -89,7 +89,7 @@ case "${1:-}" in
     mkdir -p "$cache"; exec 9>"$cache/.lock-$other"; flock 9; setup; mounts; flock -u 9
     chroot "$root" /usr/bin/env -i PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
       HOME=/root LANG=C.UTF-8 CI="${CI:-}" OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
-      OMPI_MCA_btl='^tcp' OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 \
+      OMPI_MCA_btl='^tcp' OMPI_MCA_btl_vader_single_copy_mechanism=none OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_mpi_yield_when_idle=1 \
       bash -c 'cd "$0" && "$@"' "$here" "$@"
     ;;
   umount) umounts ;;

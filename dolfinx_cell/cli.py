@@ -58,7 +58,7 @@ from . import PROGRESS_ENV
 from .errors import Interrupted, SolverError, ValidityStop
 from .params import add_params_arguments, params_from_namespace
 
-__all__ = ["SCENES", "UsageError", "main", "parse_params", "run", "run_fit"]
+__all__ = ["SCENES", "UsageError", "main", "parse_params", "raise_interrupt", "run", "run_fit"]
 
 PROG = "dolfinx_cell"
 
@@ -354,7 +354,9 @@ def run(argv: Sequence[str]) -> dict:
     return result
 
 
-def _raise_interrupt(signum: int, frame: Any) -> None:
+def raise_interrupt(signum: int, frame: Any) -> None:
+    """The signal handler of :func:`main` outside a run's time loop: end with
+    :class:`~dolfinx_cell.errors.Interrupted` (exit 130 or 143)."""
     raise Interrupted(signum, f"interrupted by {signal.Signals(signum).name}")
 
 
@@ -407,7 +409,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     # PETSc's own signal handler would abort on SIGTERM/SIGPIPE; the package handles both
     os.environ["PETSC_OPTIONS"] = (os.environ.get("PETSC_OPTIONS", "")
                                    + " -no_signal_handler").strip()
-    old = {s: signal.signal(s, _raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     started = _runs_started()
     try:
         run(argv)

@@ -9,11 +9,19 @@ arguments in a comment where it is used (or, for a few closed-form checks, a bou
 derived in the test's own docstring). Tests reach it through the fixture of the same
 name, so a test module needs no import of this file, and subprocesses that import a test
 module by its package path still work.
+
+The command line runs in the test's own process through the fixture :func:`cli_main`
+(a fresh ``python -m dolfinx_cell`` costs about a second of imports), with the process
+state a run changes put back afterwards (:func:`cli_state`).
 """
 
 from __future__ import annotations
 
+import logging
 import math
+import os
+import signal
+import warnings
 
 import pytest
 
@@ -67,3 +75,56 @@ def roundoff_tol(steps: float = 1.0, cond: float = 1.0, scale: float = 1.0) -> f
 def _roundoff_tol_fixture():
     """:func:`roundoff_tol` itself, for a test that asks for it by name."""
     return roundoff_tol
+
+
+@pytest.fixture
+def cli_state():
+    """Put back what a run of ``dolfinx_cell.cli.main`` in this process changes.
+
+    A run appends ``-no_signal_handler`` to ``PETSC_OPTIONS``, ``--progress`` sets
+    ``DOLFINX_CELL_PROGRESS`` (every later run would report its steps), :func:`quiet
+    <dolfinx_cell.logs.quiet>` filters library logging below warning level (the root
+    logger included) and prints warnings in one line, and ``main`` installs its own
+    SIGINT/SIGTERM handlers. After the test, every environment variable, those loggers'
+    and the root handlers' filters, ``warnings.showwarning`` and the handlers of SIGINT,
+    SIGTERM and SIGPIPE are as they were before it.
+    """
+    from dolfinx_cell.logs import LIBRARY_LOGGERS
+
+    env = dict(os.environ)
+    loggers = [logging.getLogger(n) if n else logging.getLogger() for n in LIBRARY_LOGGERS]
+    filters = [(t, list(t.filters)) for t in loggers + list(logging.getLogger().handlers)]
+    show = warnings.showwarning
+    signals = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGPIPE)}
+    yield
+    own = {"PYTEST_CURRENT_TEST"}  # pytest's, set for each phase
+    for name in set(os.environ) - set(env) - own:
+        del os.environ[name]
+    os.environ.update({k: v for k, v in env.items() if os.environ.get(k) != v and k not in own})
+    for target, kept in filters:
+        target.filters[:] = kept
+    warnings.showwarning = show
+    for s, handler in signals.items():
+        if handler is not None:  # None: a handler not installed from Python, left alone
+            signal.signal(s, handler)
+
+
+@pytest.fixture
+def cli_main(cli_state, capfd, monkeypatch, tmp_path):
+    """``dolfinx_cell.cli.main`` run in this process, in ``tmp_path`` as current folder.
+
+    Returns ``run(argv) -> (status, stdout, stderr)``. The output is captured at the file
+    descriptors, so a line a C library writes counts too; the process state a run changes
+    is restored afterwards (:func:`cli_state`). A test about the process itself (a signal,
+    MPI, the real stdout's encoding, a closed pipe) still starts ``python -m dolfinx_cell``.
+    """
+    from dolfinx_cell import cli
+
+    monkeypatch.chdir(tmp_path)
+
+    def run(argv: list[str]) -> tuple[int, str, str]:
+        status = cli.main(list(argv))
+        out, err = capfd.readouterr()
+        return status, out, err
+
+    return run

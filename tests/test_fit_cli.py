@@ -26,6 +26,8 @@ from dolfinx_cell.fitting.model import FreeParameter, free_parameters
 from dolfinx_cell.scene import TimeGrid
 from dolfinx_cell.scenes import block
 
+pytestmark = pytest.mark.usefixtures("cli_state")  # main() runs here: restore what it changes
+
 KV = ["--model", "kv", "--t-off", "30", "--dt", "2"]  # the kv curve of tests/test_fit.py
 
 

@@ -8,6 +8,7 @@ below reads the imports from the source, so it also sees the ones inside functio
 from __future__ import annotations
 
 import ast
+import json
 import os
 import re
 import subprocess
@@ -19,12 +20,15 @@ PKG = ROOT / "dolfinx_cell"
 
 
 def _modules() -> dict[str, Path]:
+    """Every module by its installed name: dolfinx_cell/ and the mesh builders (the
+    top-level folder meshes/, installed as dolfinx_cell.meshes)."""
     out = {}
-    for path in sorted(PKG.rglob("*.py")):
-        parts = list(path.relative_to(ROOT).with_suffix("").parts)
-        if parts[-1] == "__init__":
-            parts = parts[:-1]
-        out[".".join(parts)] = path
+    for folder, package in ((PKG, "dolfinx_cell"), (ROOT / "meshes", "dolfinx_cell.meshes")):
+        for path in sorted(folder.rglob("*.py")):
+            parts = [package, *path.relative_to(folder).with_suffix("").parts]
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = path
     return out
 
 
@@ -69,20 +73,130 @@ def test_no_import_cycles():
     assert not cycles, cycles
 
 
-def test_every_module_imports_alone():
-    """Each module in a fresh interpreter (run two at a time: the machine has 2 cores)."""
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    names = sorted(MODULES)
-    failures = []
-    for i in range(0, len(names), 2):
-        procs = [(n, subprocess.Popen([sys.executable, "-c", f"import {n}"], cwd=ROOT, env=env,
-                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
-                 for n in names[i:i + 2]]
-        for n, proc in procs:
-            _, err = proc.communicate(timeout=300)
-            if proc.returncode != 0:
-                failures.append(f"{n}: {err.strip().splitlines()[-1] if err.strip() else '?'}")
+def _third_party(path: Path) -> set[str]:
+    """What ``path`` imports from outside the package when it is imported (module body,
+    class bodies and ``if``/``try`` blocks; not function bodies, which run later)."""
+    found: set[str] = set()
+
+    def walk(node: ast.AST) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+                continue
+            if isinstance(child, ast.Import):
+                found.update(a.name for a in child.names)
+            elif isinstance(child, ast.ImportFrom) and not child.level and child.module:
+                found.add(child.module)
+            walk(child)
+
+    walk(ast.parse(path.read_text(encoding="utf-8")))
+    return {m for m in found if m.split(".")[0] not in ("dolfinx_cell", "__future__")}
+
+
+# Run in one interpreter: argv[1] is JSON [package, modules, dependencies]. The third-party
+# dependencies are imported once (the second of imports a fresh interpreter pays for each
+# module); then, for each module in turn, every module of the package is dropped from
+# sys.modules (dolfinx_cell.meshes, installed from another folder, included: it shares the
+# prefix) and the module is imported: it runs first, alone, as in a fresh interpreter, and
+# whatever it needs from the package it has to import itself. FFCx's get_cached_module is
+# put back before each import, so that dolfinx_cell.jit.install (run by dolfinx_cell.compat
+# on import) wraps FFCx's own function as in a fresh interpreter, not the wrapper of the
+# previous copy (that chain would still work, but is not what a user runs). Prints the JSON
+# list of failures: "module: Error: message (file:line)".
+IMPORT_EACH = r"""
+import importlib, json, sys, traceback
+package, names, deps = json.loads(sys.argv[1])
+for dep in deps:
+    try:
+        importlib.import_module(dep)
+    except Exception:
+        pass  # the module that imports it fails below and says so
+ffcx_jit = sys.modules.get("ffcx.codegeneration.jit")
+ffcx_original = getattr(ffcx_jit, "get_cached_module", None)
+failures = []
+for name in names:
+    for key in [k for k in sys.modules if k == package or k.startswith(package + ".")]:
+        del sys.modules[key]
+    if ffcx_jit is not None:
+        ffcx_jit.get_cached_module = ffcx_original
+    try:
+        importlib.import_module(name)
+    except BaseException as exc:
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        failures.append(f"{name}: {type(exc).__name__}: {exc} ({where.filename}:{where.lineno})")
+print(json.dumps(failures))
+"""
+
+
+def _import_each(package: str, names: list[str], deps: list[str], cwd: Path,
+                 env: dict[str, str]) -> list[str]:
+    r = subprocess.run([sys.executable, "-c", IMPORT_EACH, json.dumps([package, names, deps])],
+                       cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def _no_pythonpath() -> dict[str, str]:
+    return {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+
+
+def test_every_module_imports_alone(tmp_path):
+    """Each module, imported first with no other module of the package loaded, imports
+    without error: no hidden dependence on the order of imports inside the package, no
+    import-time failure. One interpreter imports the third-party dependencies once and
+    each module fresh (:data:`IMPORT_EACH`); all failures are reported together.
+
+    What this does not see, against one fresh interpreter per module: a module that uses
+    a third-party submodule at import time without importing it (``dolfinx.fem.petsc``
+    after ``import dolfinx``), which another module of the package happens to import.
+    :func:`test_the_import_check_can_fail` shows that the check fails on the kinds of
+    fault it is for.
+    """
+    deps = sorted(set().union(*(_third_party(p) for p in MODULES.values()))
+                  | {"ffcx.codegeneration.jit"})  # dolfinx_cell.jit.install wraps it
+    # from an empty folder, as a user's: the package as installed, no top-level meshes/
+    failures = _import_each("dolfinx_cell", sorted(MODULES), deps, tmp_path, _no_pythonpath())
     assert not failures, failures
+
+
+def test_the_import_check_can_fail(tmp_path):
+    """The same check on a throwaway package reports every fault, and only those: a module
+    that fails at import; one that uses a sibling it does not import (it would pass if the
+    sibling, imported just before it, were not dropped first); and one whose import cannot
+    be repeated (a side effect on a third-party module that a second copy trips over):
+    shown, not hidden, so such a side effect must be undone between imports, as FFCx's
+    get_cached_module is."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("X = 1\n")
+    (pkg / "b_broken.py").write_text("raise RuntimeError('broken at import')\n")
+    (pkg / "c_order.py").write_text("import pkg\nY = pkg.a.X\n")  # never imports pkg.a
+    (pkg / "d_twice.py").write_text(
+        "import json\nif hasattr(json, 'seen'):\n    raise RuntimeError('wrapped twice')\n"
+        "json.seen = True\n")
+    env = _no_pythonpath()
+    failures = _import_each("pkg", ["pkg", "pkg.a", "pkg.b_broken", "pkg.c_order",
+                                    "pkg.d_twice", "pkg.d_twice"], ["json"], tmp_path, env)
+    assert [f.split(":")[0] for f in failures] == ["pkg.b_broken", "pkg.c_order", "pkg.d_twice"]
+    assert "RuntimeError: broken at import" in failures[0] and "b_broken.py:1" in failures[0]
+    assert "AttributeError" in failures[1] and "c_order.py:2" in failures[1]
+
+
+def test_the_entry_points_import_alone_and_light(tmp_path):
+    """The package and the command line in fresh interpreters (a tenth of a second each):
+    they import, and load none of MPI, PETSc, dolfinx or gmsh (the command line checks the
+    working folder before MPI or PETSc would fail on it, and --help needs neither)."""
+    heavy = ("mpi4py", "petsc4py", "dolfinx", "ufl", "ffcx", "gmsh")
+    code = ("import importlib, sys; importlib.import_module(sys.argv[1]); "
+            f"print(sorted({{m.split('.')[0] for m in sys.modules}} & {set(heavy)!r}))")
+    procs = [(n, subprocess.Popen([sys.executable, "-c", code, n], cwd=tmp_path,
+                                  env=_no_pythonpath(), stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True))
+             for n in ("dolfinx_cell", "dolfinx_cell.cli", "dolfinx_cell.__main__")]
+    for n, proc in procs:
+        out, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, (n, err[-2000:])
+        assert out.strip() == "[]", (n, out)
 
 
 def test_no_generic_top_level_module(tmp_path):

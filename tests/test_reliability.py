@@ -35,12 +35,6 @@ def _env(**extra: str) -> dict[str, str]:
     return env
 
 
-def _main(capsys, argv: list[str]) -> tuple[int, str, str]:
-    status = cli.main(argv)
-    cap = capsys.readouterr()
-    return status, cap.out, cap.err
-
-
 # (argv, fragment of the one stderr line) -- every case of the reliability issue
 BAD = [
     (["block", "--sigma0", "0"], "sigma0"),
@@ -85,10 +79,10 @@ BAD = [
 
 
 @pytest.mark.parametrize("argv,fragment", BAD, ids=[" ".join(a) for a, _ in BAD])
-def test_bad_input_is_one_line_and_writes_nothing(capsys, tmp_path, argv, fragment):
+def test_bad_input_is_one_line_and_writes_nothing(cli_main, tmp_path, argv, fragment):
     out = tmp_path / "out"
-    status, stdout, stderr = _main(capsys, argv + ["--out", str(out)] if "--out" not in argv
-                                   else argv)
+    status, stdout, stderr = cli_main(argv + ["--out", str(out)] if "--out" not in argv
+                                      else argv)
     lines = stderr.strip().splitlines()
     assert status == 2 and stdout == ""
     assert len(lines) == 1 and lines[0].startswith("dolfinx_cell: error: "), stderr
@@ -96,46 +90,46 @@ def test_bad_input_is_one_line_and_writes_nothing(capsys, tmp_path, argv, fragme
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_directory_in_the_way_is_refused_before_the_solve(capsys, tmp_path):
+def test_a_directory_in_the_way_is_refused_before_the_solve(cli_main, tmp_path):
     (tmp_path / "sphere.json").mkdir()
-    status, _, stderr = _main(capsys, ["sphere", "--h", "0.5", "--degree", "1", "--out",
-                                       str(tmp_path)])
+    status, _, stderr = cli_main(["sphere", "--h", "0.5", "--degree", "1", "--out",
+                                  str(tmp_path)])
     assert status == 2 and "is a directory" in stderr and len(stderr.splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sphere.json"]
 
 
-def test_negative_values_reach_the_field(capsys):
-    a = _main(capsys, ["sphere", "--nu", "-0.2", "--h", "0.5", "--degree", "2", "--json"])
-    b = _main(capsys, ["sphere", "--nu=-0.2", "--h", "0.5", "--degree", "2", "--json"])
+def test_negative_values_reach_the_field(cli_main):
+    a = cli_main(["sphere", "--nu", "-0.2", "--h", "0.5", "--degree", "2", "--json"])
+    b = cli_main(["sphere", "--nu=-0.2", "--h", "0.5", "--degree", "2", "--json"])
     assert a[0] == b[0] == 0
     assert json.loads(a[1])["strain_axis"] == json.loads(b[1])["strain_axis"]
 
 
-def test_plain_output_is_a_short_table_and_json_has_no_series(capsys, tmp_path):
+def test_plain_output_is_a_short_table_and_json_has_no_series(cli_main, tmp_path):
     argv = ["pipette", "--t-hold", "2", "--dt", "1", "--h", "0.3", "--h-surface", "0.15",
             "--kinematics", "small-strain"]
-    status, plain, stderr = _main(capsys, argv + ["--out", str(tmp_path)])
+    status, plain, stderr = cli_main(argv + ["--out", str(tmp_path)])
     assert status == 0
     assert len(plain.splitlines()) <= 12 and len(plain) < 800  # the series is not printed
     assert "µm" in plain and str(tmp_path) in plain
     # the default-size cell leaves the small-strain range: one warning line names the option
     warn = [ln for ln in stderr.splitlines() if "warning" in ln]
     assert len(warn) == 1 and "--strain-limit" in warn[0] and "--kinematics" in warn[0]
-    status, js, _ = _main(capsys, argv + ["--json"])
+    status, js, _ = cli_main(argv + ["--json"])
     assert status == 0 and "series" not in json.loads(js)
-    status, js, _ = _main(capsys, argv + ["--json", "--series"])
+    status, js, _ = cli_main(argv + ["--json", "--series"])
     assert status == 0 and len(json.loads(js)["series"]) == 4
 
 
-def test_run_files_one_set_per_folder(capsys, tmp_path):
+def test_run_files_one_set_per_folder(cli_main, tmp_path):
     """A failed run beside a complete one keeps the complete set and adds a partial set;
     the next complete run replaces both."""
     base = ["pipette", "--t-hold", "2", "--dt", "1", "--h", "0.3", "--h-surface", "0.15",
             "--out", str(tmp_path)]
-    assert _main(capsys, base)[0] == 0
+    assert cli_main(base)[0] == 0
     done = {"pipette.json", "pipette.csv", "pipette.xdmf", "pipette.h5", "pipette_shapes.png"}
     assert {p.name for p in tmp_path.iterdir()} == done
-    failed = _main(capsys, base + ["--max-iterations", "1", "--dt-min", "0.9"])
+    failed = cli_main(base + ["--max-iterations", "1", "--dt-min", "0.9"])
     assert failed[0] == 1 and failed[2].startswith("dolfinx_cell: run failed: ")
     names = {p.name for p in tmp_path.iterdir()}
     assert done <= names and "pipette.partial.json" in names
@@ -143,7 +137,7 @@ def test_run_files_one_set_per_folder(capsys, tmp_path):
     assert partial["stopped"].startswith("failed at t=")
     # the earlier complete run: t = 0 before and after the load jump, t = 1, t = 2
     assert len(json.loads((tmp_path / "pipette.json").read_text())["series"]) == 4
-    assert _main(capsys, base)[0] == 0
+    assert cli_main(base)[0] == 0
     assert {p.name for p in tmp_path.iterdir()} == done
     _assert_finite_h5(tmp_path / "pipette.h5")
 
@@ -158,10 +152,10 @@ def _assert_finite_h5(path: Path) -> None:
                 assert np.all(np.isfinite(h5[f"/Function/{name}/{step}"][...])), (name, step)
 
 
-def test_stretcher_fields_are_finite(capsys, tmp_path):
+def test_stretcher_fields_are_finite(cli_main, tmp_path):
     """The stretcher writes von Mises and k, η1, η2 at three times, axis nodes included."""
     argv = ["stretcher", *QUICK["stretcher"], "--out", str(tmp_path)]
-    assert _main(capsys, argv)[0] == 0
+    assert cli_main(argv)[0] == 0
     _assert_finite_h5(tmp_path / "stretcher.h5")
 
 
@@ -170,6 +164,29 @@ def _wait_for(path: Path, timeout: float = 120.0) -> None:
     while not path.exists():
         assert time.monotonic() - t0 < timeout, f"{path} did not appear"
         time.sleep(0.2)
+
+
+def _descendants(pid: int, marker: str) -> list[int]:
+    """The process ids below ``pid`` whose command line contains ``marker`` (Linux)."""
+    children: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(entry.name))
+    found, todo = [], list(children.get(pid, []))
+    while todo:
+        p = todo.pop()
+        todo += children.get(p, [])
+        try:
+            cmd = (Path("/proc") / str(p) / "cmdline").read_bytes().replace(b"\0", b" ")
+        except OSError:
+            continue
+        if marker.encode() in cmd and b"mpiexec" not in cmd and b"prterun" not in cmd:
+            found.append(p)
+    return sorted(found)
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
@@ -185,16 +202,24 @@ def test_sigterm_keeps_readable_partial_output(tmp_path, ranks):
                             stderr=subprocess.PIPE, text=True)
     _wait_for(out / "pipette.partial.h5")
     time.sleep(2.0)
-    proc.send_signal(signal.SIGTERM)
+    if ranks == 1:
+        proc.send_signal(signal.SIGTERM)
+    else:
+        # SIGTERM to every rank at once, as a batch system's cancel sends it. Sent to
+        # mpiexec instead, Open MPI 5 kills the ranks about 0.5 s after forwarding it,
+        # which on a loaded machine can fall inside the step they finish first: that
+        # is mpiexec's policy (README), not this package's handling, which is tested here.
+        pids = _descendants(proc.pid, "dolfinx_cell")
+        assert len(pids) == ranks, pids
+        for pid in pids:
+            os.kill(pid, signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     lines = [ln for ln in err.splitlines() if ln.startswith("dolfinx_cell:")]
     if ranks == 1:
         assert proc.returncode == 143
         assert len(lines) == 1 and "interrupted by SIGTERM at t=" in lines[0], err[-2000:]
     else:
-        # Open MPI 4's mpiexec forwards SIGTERM and waits; Open MPI 5's kills the ranks
-        # about 0.5 s later and may drop their last stderr line. The files below are
-        # written first and must be complete either way; a line, if any, comes once.
+        # rank 0 says it once; mpiexec may drop a rank's last stderr line as it ends
         assert len(lines) <= 1 and all("interrupted by SIGTERM at t=" in ln for ln in lines)
     assert "Traceback" not in err
     ET.parse(out / "pipette.partial.xdmf")
@@ -261,7 +286,7 @@ def _not_standard(constant: str) -> None:
 
 
 @pytest.mark.slow
-def test_fuzz_every_option_keeps_the_promise(capsys):
+def test_fuzz_every_option_keeps_the_promise(cli_main):
     """Hostile values for random options of every subcommand (fixed seed): the input is
     refused in one line naming the option, or the run ends with finite, standard JSON,
     or a solver failure in one line."""
@@ -269,7 +294,7 @@ def test_fuzz_every_option_keeps_the_promise(capsys):
     for scene, option, value in _cases(200):
         argv = [scene, *QUICK[scene], f"{option}={value}", "--json"]
         try:
-            status, stdout, stderr = _main(capsys, argv)
+            status, stdout, stderr = cli_main(argv)
         except BaseException as exc:  # a traceback breaks the promise: say which case
             raise AssertionError(f"{argv}: {type(exc).__name__}: {exc}") from exc
         lines = stderr.strip().splitlines()

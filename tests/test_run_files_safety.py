@@ -29,12 +29,6 @@ SPHERE = ["sphere", "--h", "0.5", "--h-surface", "none", "--degree", "1", "--ord
 BLOCK = ["block", "--dt", "1", "--t-end", "3"]
 
 
-def _main(capsys, argv: list[str]) -> tuple[int, str, str]:
-    status = cli.main(argv)
-    cap = capsys.readouterr()
-    return status, cap.out, cap.err
-
-
 def _env(**extra: str) -> dict[str, str]:
     env = dict(os.environ, **extra)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
@@ -46,14 +40,14 @@ def _names(folder: Path) -> list[str]:
 
 
 # ------------------------------------------------------------------ item 8: user files
-def test_a_complete_run_keeps_the_users_files(capsys, tmp_path):
+def test_a_complete_run_keeps_the_users_files(cli_main, tmp_path):
     """The issue's case: files named like the scene but not written by it survive."""
     mine = {"sphere.py": "x", "sphere_notes.txt": "notes", "sphere.backup.json": "{}",
             "sphere.geo": "geo"}
     for name, text in mine.items():
         (tmp_path / name).write_text(text)
     time.sleep(0.05)  # the old rule removed every sphere.* older than the run
-    assert _main(capsys, SPHERE + ["--out", str(tmp_path)])[0] == 0
+    assert cli_main(SPHERE + ["--out", str(tmp_path)])[0] == 0
     run_set = ["sphere.csv", "sphere.h5", "sphere.json", "sphere.xdmf"]
     assert _names(tmp_path) == sorted([*mine, *run_set])  # no lock, staging or reserve left
     for name, text in mine.items():
@@ -132,7 +126,7 @@ def _terminate() -> None:
 @pytest.fixture
 def cli_signals():
     """The handlers the command line installs around a run (a signal raises)."""
-    old = {s: signal.signal(s, cli._raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, cli.raise_interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     yield
     for s, h in old.items():
         signal.signal(s, h)
@@ -195,10 +189,10 @@ def test_a_failed_final_write_keeps_the_earlier_set_and_the_fields(tmp_path, mon
 
 
 # ----------------------------------------------------------- item 15: one run per folder
-def test_a_second_run_into_a_folder_in_use_is_refused(capsys, tmp_path):
+def test_a_second_run_into_a_folder_in_use_is_refused(cli_main, tmp_path):
     with RunFiles(tmp_path, "block"):  # what a run holds from its start to its end
         held = _names(tmp_path)
-        status, out, err = _main(capsys, BLOCK + ["--out", str(tmp_path)])
+        status, out, err = cli_main(BLOCK + ["--out", str(tmp_path)])
         assert status == 2 and out == ""
         lines = err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("dolfinx_cell: error: "), err
@@ -227,19 +221,19 @@ def test_output_never_fails_on_encoding(tmp_path):
     assert r.stderr == b"" and b"\\u03b5" in r.stdout and b"\\u0394t" in r.stdout
 
 
-def test_an_error_after_the_solve_is_not_bad_input(capsys, monkeypatch):
+def test_an_error_after_the_solve_is_not_bad_input(cli_main, monkeypatch):
     """Exit 2 means that nothing was solved; an error once a solve ran is exit 1."""
     from dolfinx_cell.io import report
 
     def unprintable(*args, **kwargs):
         raise UnicodeEncodeError("ascii", "µ", 0, 1, "ordinal not in range(128)")
 
-    monkeypatch.setattr(report, "table", unprintable)
-    status, _, err = _main(capsys, BLOCK)
+    with monkeypatch.context() as patch:
+        patch.setattr(report, "table", unprintable)
+        status, _, err = cli_main(BLOCK)
     assert status == 1 and err.startswith("dolfinx_cell: run failed: "), err
     assert len(err.strip().splitlines()) == 1
-    monkeypatch.undo()
-    assert _main(capsys, ["block", "--dt", "-1"])[0] == 2  # and bad input is still exit 2
+    assert cli_main(["block", "--dt", "-1"])[0] == 2  # and bad input is still exit 2
 
 
 # ------------------------------------------------------ item 14: environment faults
