@@ -13,7 +13,8 @@
 # block by hand, reads the internal stress variables after each step and checks them
 # against the recursion computed by hand. Then it runs the benchmark with `run_block`.
 #
-# `DOLFINX_CELL_QUICK=1` or `CI=true` runs fewer steps; outputs (CSV, PNG) go to
+# `DOLFINX_CELL_QUICK=1` or `CI=true` runs a shorter history (20 s instead of 60), two
+# step sizes and one tolerance; outputs (CSV, PNG) go to
 # `results/demo_block/` or `$DOLFINX_CELL_OUT/demo_block/`. Runs under `mpirun -n 2`.
 #
 # ## The generalized Maxwell law
@@ -75,7 +76,7 @@ from dolfinx_cell.scenes.block import MODELS, BlockParams, block_scene, load_his
 quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_block", comm)
-t_end = 40.0 if quick() else 60.0
+t_end = 20.0 if quick() else 60.0
 dts = (1.0, 0.5) if quick() else (1.0, 0.5, 0.25, 0.125)
 
 
@@ -231,7 +232,7 @@ if comm.rank == 0:
 # check: the global error against the closed form stays within 3 rtol.
 
 # +
-for rtol in (1e-3, 1e-4) if quick() else (1e-2, 1e-3, 1e-4, 1e-5):
+for rtol in (1e-3,) if quick() else (1e-2, 1e-3, 1e-4, 1e-5):
     for model in MODELS:
         r = run_block(BlockParams(model=model, rtol=rtol, t_end=t_end, t_off=t_end / 2),
                       comm=comm)

@@ -9,7 +9,8 @@
 # translated by a prescribed history d(t) (`dolfinx_cell.discrete.obstacles.Moving`), whose gap
 # is exact in the current configuration at every time.
 #
-# `DOLFINX_CELL_QUICK=1` or `CI=true`: coarser meshes. Runs under `mpirun -n 2`.
+# `DOLFINX_CELL_QUICK=1` or `CI=true`: coarser meshes and rtol = 1e-2 for the relaxation.
+# Runs under `mpirun -n 2`.
 # Outputs go to `results/demo_compression/` (or `$DOLFINX_CELL_OUT/…`).
 
 # +
@@ -54,7 +55,7 @@ if r["max_penetration"] > 1e-8:
 # is log₂ of the ratio of successive changes.
 
 # +
-sizes = (0.1, 0.05) if QUICK else (0.1, 0.05, 0.025, 0.0125)
+sizes = (0.2, 0.1) if QUICK else (0.1, 0.05, 0.025, 0.0125)
 forces = []
 for hs in sizes:
     q = compression.run_compression(CompressionParams(dt=0.25, h=2 * hs, h_surface=hs),
@@ -75,7 +76,7 @@ for hs in sizes:
 
 # +
 sls = CompressionParams(model="sls", E=1000.0, E1=1000.0, eta=100.0, t_ramp=0.1,
-                        t_end=1.1, h=0.25, h_surface=0.1)
+                        t_end=1.1, h=0.25, h_surface=0.1, **({"rtol": 1e-2} if QUICK else {}))
 s = compression.run_compression(sls, comm=comm)
 t = np.array([row["t"] for row in s["series"]])
 f = np.array([row["force_nN"] for row in s["series"]])

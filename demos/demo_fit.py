@@ -8,7 +8,7 @@
 # parameters apart. The same calls fit the stretcher (`strain_axis`) and the pipette
 # (`displacement_um`); see `docs/fitting.md`.
 #
-# `DOLFINX_CELL_QUICK=1` or `CI=true` changes nothing here (it runs in seconds); outputs
+# `DOLFINX_CELL_QUICK=1` or `CI=true` samples (and steps) every 5 s instead of 2 s; outputs
 # go to `results/demo_fit/` or `$DOLFINX_CELL_OUT/demo_fit/`. Runs under `mpirun -n 2`
 # (each forward run then uses both ranks).
 #
@@ -25,7 +25,7 @@ import numpy as np
 from mpi4py import MPI
 
 from dolfinx_cell.cli import main as cli_main
-from dolfinx_cell.demo_support import out_dir, quiet, say
+from dolfinx_cell.demo_support import out_dir, quick, quiet, say
 from dolfinx_cell.fitting import fit, read_csv
 from dolfinx_cell.io import write_text
 from dolfinx_cell.scene import TimeGrid
@@ -34,7 +34,8 @@ from dolfinx_cell.scenes import block
 quiet()
 comm = MPI.COMM_WORLD
 out = out_dir("demo_fit", comm)
-true = block.BlockParams(model="kv", E=0.1, eta=2.0, t_off=30.0, t_end=60.0, dt=2.0)
+DT = 5.0 if quick() else 2.0  # the sampling interval, also the fit's time step
+true = block.BlockParams(model="kv", E=0.1, eta=2.0, t_off=30.0, t_end=60.0, dt=DT)
 rec = block.simulate(true, comm=comm)
 last = {float(r["t"]): float(r["strain_zz"]) for r in rec.rows}  # after any jump
 t = np.array(sorted(last))[1:]
@@ -81,7 +82,7 @@ if not r.success or r.flags:
 #         --data cell.csv --free E,eta --out results/demo_fit
 
 # +
-status = cli_main(["fit", "block", "--model", "kv", "--t-off", "30", "--dt", "2",
+status = cli_main(["fit", "block", "--model", "kv", "--t-off", "30", "--dt", f"{DT:g}",
                    "--E", "0.3", "--eta", "0.667", "--data", str(out / "cell.csv"),
                    "--free", "E,eta", "--out", str(out)])
 if status != 0:

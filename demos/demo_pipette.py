@@ -19,8 +19,10 @@
 # Run it with `python3 demos/demo_pipette.py` (from any folder) or under `mpirun -n 2`.
 # Outputs: `$DOLFINX_CELL_OUT/demo_pipette/` (default `results/`): `tables.md`,
 # `tables.json` and, in `run_dp75/`, the files of one full run (CSV/JSON series, XDMF of
-# the displacement, PNG of the deformed shapes). `DOLFINX_CELL_QUICK=1` or `CI=true`: coarse
-# mesh, long steps and fewer sweeps (seconds instead of a minute).
+# the displacement, PNG of the deformed shapes). `DOLFINX_CELL_QUICK=1` or `CI=true`: a
+# coarse mesh (h = 0.5 R, 0.25 R at the surface), steps of 5 s, τ = 10 s only, one taper
+# angle (3°) besides the default and one row per convergence study (seconds instead of
+# minutes; the numbers are then those of that coarse discretization).
 
 # +
 from __future__ import annotations
@@ -38,7 +40,7 @@ demo_support.quiet()
 comm = MPI.COMM_WORLD
 quick = demo_support.quick()
 out = demo_support.out_dir("demo_pipette", comm)
-base = replace(PipetteParams(dt=2.0, h=0.3, h_surface=0.15) if quick else PipetteParams(dt=0.5),
+base = replace(PipetteParams(dt=5.0, h=0.5, h_surface=0.25) if quick else PipetteParams(dt=0.5),
                kinematics="small-strain")  # the finite-strain default comes later
 t0 = time.perf_counter()
 # -
@@ -194,7 +196,7 @@ for tau in taus:
 # roughly as 1/tan α. Treat this sweep as the error bar on every displacement in the tables.
 
 # +
-angles = (1.5, 2.0, 3.0) if quick else (1.5, 2.0, 2.5, 3.0, 4.0)
+angles = (3.0,) if quick else (1.5, 2.0, 2.5, 3.0, 4.0)
 res["half_angle"] = {a: levels(replace(base, half_angle_deg=a), runs) for a in angles}
 res["runs"] = runs
 # -
@@ -233,7 +235,7 @@ for tau in taus:
     res["finite"][tau] = levels(replace(fin, model="temporal", tau=tau), runs)
 res["finite_half_angle"] = {a: levels(replace(fin, half_angle_deg=a), runs) for a in angles}
 run_pipette(replace(fin, dp=75.0), str(out / "run_dp75_finite"), comm)
-studies = {"mesh": [(0.3, 0.15, base.dt)] if quick else
+studies = {"mesh": [(base.h, base.h_surface, base.dt)] if quick else
            [(0.2, 0.1, 0.5), (0.1, 0.05, 0.5), (0.05, 0.025, 0.5)],
            "dt": [(base.h, base.h_surface, 2 * base.dt)] if quick else
            [(0.2, 0.1, 1.0), (0.2, 0.1, 0.5), (0.2, 0.1, 0.25)]}

@@ -10,8 +10,11 @@
 # passive model.
 #
 # A one-point calibration determines α but not its uncertainty (no residual is left):
-# the fit says so in its flags. `DOLFINX_CELL_QUICK=1` uses a coarse mesh and rtol = 1e-2
-# (the numbers then differ from the default's by the discretization error); outputs go to
+# the fit says so in its flags. `DOLFINX_CELL_QUICK=1` uses a coarse mesh (h = 0.5 R,
+# 0.25 R at the surface) and fixed steps of 5 s: the numbers then differ from the
+# default's by the discretization error, and the calibrated row may read −0.1 % (the
+# fit steps on the frozen grid of its first run, the predictions on their own fixed
+# steps; their dashpot rates differ by O(Δt²)). Outputs go to
 # `results/demo_pipette_calibration/`. Runs under `mpirun -n 2`.
 
 # +
@@ -32,7 +35,7 @@ comm = MPI.COMM_WORLD
 out = out_dir("demo_pipette_calibration", comm)
 EXP = {"disp": {25: 35.12, 50: 43.7, 75: 48.7}, "D": {25: 13.0, 50: 15.5, 75: 17.7}}
 THESIS = {"disp": {25: 31.30, 50: 40.13, 75: 45.15}, "D": {25: 12.31, 50: 14.44, 75: 16.11}}
-coarse = dict(h=0.4, h_surface=0.2, rtol=1e-2) if quick() else {}
+coarse = dict(h=0.5, h_surface=0.25, dt=5.0) if quick() else {}
 start = pipette.PipetteParams(kinematics="finite-strain", half_angle_deg=2.0, **coarse)
 # -
 

@@ -15,8 +15,9 @@
 # values (those of the 2.5 s fit). The report says how well the best set reproduces each
 # curve and whether the set is identifiable.
 #
-# `DOLFINX_CELL_QUICK=1` or `CI=true`: a coarse mesh, fixed steps of 0.1 s, the four η1
-# values only and one iteration (the answer is then only indicative). Outputs go to
+# `DOLFINX_CELL_QUICK=1` or `CI=true`: a coarse mesh, 4 + 6 samples per curve (the fit's
+# forward runs step on their instants), the cortex's two η1 values only and one
+# iteration (the answer is then only indicative). Outputs go to
 # `results/demo_remodeling_fit/` (or `$DOLFINX_CELL_OUT/…`): `fit.json`, `fit.csv`,
 # `fit.png`.
 
@@ -40,20 +41,22 @@ QUICK = quick()
 h = 0.5 if QUICK else 0.3  # mesh size / R (the peak strain moves by < 1 % from 0.3 to 0.1)
 iterations = 1 if QUICK else 25
 steps = {"dt": 0.1} if QUICK else {}  # quick: fixed steps (else adaptive, rtol 1e-3)
+n_load, n_after = (4, 6) if QUICK else (10, 15)  # samples during and after the load
 # -
 
 # ## The data: the curves of the two separate fits
 #
 # Each Table 4.2 set under its own load (0.2 s or 2.5 s, σ0 = 7.5 Pa, n = 18, 6 s in
-# all), sampled at 10 times during the load and 15 after. Each curve's σ is 1 % of its
-# peak, so that both weigh alike and a residual reads in percent of the peak.
+# all), sampled at 10 times during the load and 15 after (quick: 4 and 6). Each curve's
+# σ is 1 % of its peak, so that both weigh alike and a residual reads in percent of the
+# peak.
 
 # +
 curves = []
 start = {"eta1_cortex": 150.0, "eta1_cyto": 300.0, "eta1_cortex_final": 3000.0,
          "eta1_cyto_final": 6000.0, "tau1": 0.2, "tau2": 0.2}
 for name, t_load in (("table42-0.2s", 0.2), ("table42-2.5s", 2.5)):
-    t = np.r_[np.linspace(0.02, t_load, 10), np.linspace(t_load + 0.2, 6.0, 15)]
+    t = np.r_[np.linspace(0.02, t_load, n_load), np.linspace(t_load + 0.2, 6.0, n_after)]
     p = stretcher.StretcherParams(params=name, t_load=t_load, h=h, **steps)
     rec = stretcher.simulate(p, TimeGrid.frozen(np.r_[0.0, t], p.t_end), comm)
     y = sample(rec.rows, "strain_axis", t)
@@ -68,11 +71,15 @@ for name, t_load in (("table42-0.2s", 0.2), ("table42-2.5s", 2.5)):
 # The four η1 values enter the step matrix through the material only, so their
 # sensitivities are tangent-linear; τ1 and τ2 move the ramp's kinks in time and get
 # central differences. τ1 and τ2 are bounded to [0.01, 5] s (within the experiment).
+# Each curve's forward runs step on the grid of the scene at the start, plus the data's
+# times (quick: on the data's times only, the instants the data were made on).
 
 # +
-free = list(start)[:4] if QUICK else list(start)
+free = ["eta1_cortex", "eta1_cortex_final"] if QUICK else list(start)
 bounds = {k: (0.01, 5.0) for k in ("tau1", "tau2") if k in free}
-r = fit_curves(stretcher, curves, free, bounds, comm=comm, max_iterations=iterations)
+grids = [TimeGrid.frozen(np.r_[0.0, d.t], p.t_end) for p, d in curves] if QUICK else None
+r = fit_curves(stretcher, curves, free, bounds, grids=grids, comm=comm,
+               max_iterations=iterations)
 for name in r.free:
     lo, hi = r.ci95[name]
     say(f"{name:18s} {start[name]:>8g} -> {r.estimates[name]:<12.5g} 95 % [{lo:.4g}, "

@@ -10,7 +10,7 @@
 # Run it with `python3 demos/demo_stretcher_fig47.py` (from any folder) or under
 # `mpirun -n 2`. Outputs: `$DOLFINX_CELL_OUT/stretcher_fig47/` (default `results/`),
 # `fig47.png` and `summary.json`. `DOLFINX_CELL_QUICK=1` or `CI=true` uses P2 on a uniform
-# h = 0.3 mesh.
+# h = 0.3 mesh and n = 2, 4, 6, 12, 24 only.
 # `demos/demo_sphere.py` does the same sweep with the sphere scene's own defaults.
 
 # +
@@ -26,7 +26,7 @@ from dolfinx_cell.scenes.stretcher_study import plot_curves, summary
 
 quiet()
 folder = out_dir("stretcher_fig47")
-NS = tuple(range(2, 25, 2))
+NS = (2, 4, 6, 12, 24) if quick() else tuple(range(2, 25, 2))  # quick: Table 4.5 and the ends
 # Table 4.5 of the thesis: FE axial, FE perpendicular, analytical axial, analytical perp.
 THESIS_45 = {2: (0.0246, -0.0117, 0.0244, -0.0117), 4: (0.0247, -0.0087, 0.0245, -0.0087),
              6: (0.0233, -0.0068, 0.0231, -0.0068)}
