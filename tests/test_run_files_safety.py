@@ -168,14 +168,15 @@ def test_a_failed_final_write_keeps_the_earlier_set_and_the_fields(tmp_path, mon
     earlier complete set stays, and the fields go back to the partial pair."""
     _block(tmp_path)
     before = {n: (tmp_path / n).read_bytes() for n in _names(tmp_path)}
-    publish = RunFiles._publish
+    replace = os.replace
 
-    def full(self, staging, names, manifest, complete):
-        if complete:
-            raise OSError(errno.ENOSPC, "No space left on device", str(self.folder))
-        return publish(self, staging, names, manifest, complete)
+    def full(src, dst):  # moving a complete-set file out of the staging folder fails
+        src, dst = Path(src), Path(dst)
+        if dst.parent == tmp_path and src.parent != tmp_path and ".partial" not in dst.name:
+            raise OSError(errno.ENOSPC, "No space left on device", str(dst))
+        return replace(src, dst)
 
-    monkeypatch.setattr(RunFiles, "_publish", full)
+    monkeypatch.setattr(os, "replace", full)
     with pytest.raises(OSError, match="No space left on device"):
         _block(tmp_path, finish=_figure(".png"))
     partial = ["block.partial.csv", "block.partial.h5", "block.partial.json",
