@@ -183,7 +183,7 @@ def test_an_admissible_lower_bound_at_zero_fits_as_it_is():
 
 
 # ---------------------------------------------------------------- no sensitivity
-def test_a_zero_or_round_off_sensitivity_is_undetermined():
+def test_a_zero_or_round_off_sensitivity_is_undetermined(roundoff_tol):
     """Three parameters of a linear model: a carries the curve, b has a zero column, c one
     of 1e-3 √ε of the scale (round-off). b and c are flagged, their intervals, variances
     and correlations undetermined (NaN), and a's interval is the one a alone would get;
@@ -214,8 +214,12 @@ def test_a_zero_or_round_off_sensitivity_is_undetermined():
     # a and d alone: same residual, same degrees of freedom (m − 2)
     alone = uncertainty(types.SimpleNamespace(free=[free[0], free[3]]), np.zeros(2),
                         J[:, [0, 3]], r, curve)
-    # the same sums in another order: round-off of m terms, ≤ m ε relative; 1e-12 is ample
-    np.testing.assert_allclose(u["ci95"]["a"], alone["ci95"]["a"], rtol=1e-12)
+    # the same least-squares problem reached another way: sums of m terms in another order
+    # through the normal equations of the column-scaled J, whose condition is κ²
+    # (tests/README.md)
+    Js = J[:, [0, 3]] / np.linalg.norm(J[:, [0, 3]], axis=0)
+    np.testing.assert_allclose(u["ci95"]["a"], alone["ci95"]["a"],
+                               rtol=roundoff_tol(m, np.linalg.cond(Js) ** 2))
     assert u["s2"] == pytest.approx(alone["s2"], rel=1e-12)
 
 

@@ -90,7 +90,8 @@ def test_profile_with_equal_values_or_no_steepness_is_uniform(form):
     flat = RadialProfile(150.0, 30.0, 0.8, 0.0, form)  # α = 0: w = 1, the cortex value
     assert equal.uniform and equal.value(0.0) == 135.0
     assert flat.uniform and flat.value(0.0) == 150.0
-    np.testing.assert_allclose(flat.evaluate(np.linspace(0.0, 1.0, 11)), 150.0, rtol=1e-15)
+    # w = 1 exactly in every form at α = 0 (e⁰ = 1, 1 − 0·s = 1), so 30 + 120·1 = 150 exactly
+    np.testing.assert_array_equal(flat.evaluate(np.linspace(0.0, 1.0, 11)), 150.0)
     graded = RadialProfile(150.0, 30.0, 0.8, 2.5, form)
     assert not graded.uniform
     with pytest.raises(TypeError, match="varies in space"):
@@ -118,7 +119,7 @@ def test_every_field_kind_accepts_constant_values(ctx):
     assert not same.uniform and extract_domains(ctx.expression(same))
 
 
-def test_homogeneous_stretcher_is_lure_times_creep(tmp_path):
+def test_homogeneous_stretcher_is_lure_times_creep(tmp_path, roundoff_tol):
     """The report's command (cortex = cytoplasm) runs, writes its files, and follows
     Lur'e × the 3pF creep-and-recovery compliance within the discretization bound."""
     p = HOMOGENEOUS
@@ -139,7 +140,8 @@ def test_homogeneous_stretcher_is_lure_times_creep(tmp_path):
     with h5py.File(tmp_path / "stretcher.h5", "r") as f:  # the parameter maps are uniform
         for name, value in (("k", K), ("eta1", ETA1), ("eta2", ETA2)):
             for step in f[f"Function/{name}"].values():
-                np.testing.assert_allclose(np.asarray(step), value, rtol=1e-12)
+                # interpolated into the output space: a sum of at most ~10 basis weights
+                np.testing.assert_allclose(np.asarray(step), value, rtol=roundoff_tol(10))
 
 
 REFUSED = [
