@@ -1,13 +1,16 @@
 """What accuracy costs, for every scene: ask for ``--tol``, measure what it achieved.
 
-For each scene and each requested tolerance, :func:`dolfinx_cell.space_error.meet` chooses
-rtol = tol/2 and refines the mesh until the spatial estimate of the scene's observables
-is ≤ tol/2. The achieved error is the worst relative error of those observables against
-a reference: the closed form where there is one, otherwise a run on a mesh finer than any
-tried, at rtol = 1e-6. Prints, per scene and tolerance, the achieved error, the estimate,
-the meshes tried, the final dofs, the steps and the wall time (the meshes tried and their
-companions included), and writes ``bench_accuracy.json`` into ``$DOLFINX_CELL_OUT``
-(default .) after every scene, so that an interrupted run keeps what it measured.
+For each scene and each requested tolerance, :func:`dolfinx_cell.tolerance.meet` chooses
+rtol = tol/2 and a mesh whose spatial estimate of the scene's observables is ≤ tol/2,
+twice: adapted to the error (``--tol-mesh adapted``, the default; the block, exact in
+space, declares nothing to adapt for and is refined uniformly either way) and refined
+uniformly (``--tol-mesh uniform``). The achieved error is the worst relative error of
+those observables against a reference: the closed form where there is one, otherwise a
+run on a mesh finer than any tried, at rtol = 1e-6. Prints, per scene, tolerance and
+way, the achieved error, the estimate, the meshes tried, the final dofs, the steps and
+the wall time (the meshes tried and their companions included), and writes
+``bench_accuracy.json`` into ``$DOLFINX_CELL_OUT`` (default .) after every run, so that
+an interrupted run keeps what it measured.
 
 Run: ``python3 benchmarks/bench_accuracy.py`` (``DOLFINX_CELL_QUICK=1`` or ``CI=true``:
 the sphere and the block at tol = 1e-2 only).
@@ -22,7 +25,7 @@ from typing import Any
 
 from mpi4py import MPI
 
-from dolfinx_cell import demo_support, space_error
+from dolfinx_cell import demo_support, tolerance
 from dolfinx_cell.scenes import compression, pipette, sphere, stretcher
 from dolfinx_cell.scenes.block import BlockParams
 from dolfinx_cell.scenes.contract import load
@@ -76,17 +79,20 @@ def cases(quick: bool) -> list[tuple[str, Any, Callable[[dict], dict], tuple[flo
     return out
 
 
-def measure(name: str, start: Any, reference: Callable[[dict], dict], tol: float) -> dict:
+def measure(name: str, start: Any, reference: Callable[[dict], dict], tol: float,
+            refine: str) -> dict:
     offer = load(name)
     t0 = time.perf_counter()
-    params, result, est, tried = space_error.meet(offer, start, tol, COMM)
+    met = tolerance.meet(offer, start, tol, COMM, refine=refine)
     seconds = COMM.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+    result, tried = met.result, met.meshes
     ref = reference(result)
     achieved = max(abs(float(result[k]) - v) / abs(v) for k, v in ref.items())
     ts = result.get("time_stepping") or {}
-    return {"scene": name, "tol": tol, "achieved": achieved, "estimate": est.worst,
-            "meshes": len(tried), "final_mesh": tried[-1], "dofs": tried[-1]["dofs"],
-            "steps": ts.get("steps"), "seconds": seconds, "met": achieved <= tol}
+    return {"scene": name, "tol": tol, "refine": met.refine, "achieved": achieved,
+            "estimate": met.estimate.worst, "reference": ref, "meshes": met.meshes_tried,
+            "final_mesh": tried[-1], "dofs": tried[-1]["dofs"], "steps": ts.get("steps"),
+            "seconds": seconds, "met": achieved <= tol, "tried": tried}
 
 
 def main() -> None:
@@ -94,15 +100,19 @@ def main() -> None:
     quick = demo_support.quick()
     rows: list[dict[str, Any]] = []
     for name, start, reference, tols in cases(quick):
+        ways = (tolerance.REFINE if tolerance.adaptable(load(name), start) is None
+                else ("uniform",))
         for tol in tols:
-            rows.append(measure(name, start, reference, tol))
-            r = rows[-1]
-            if COMM.rank == 0:
-                print(f"{name:>11} tol {tol:7.0e}: achieved {r['achieved']:.2e} (estimate "
-                      f"{r['estimate']:.2e}), {r['meshes']} meshes, {r['dofs']} dofs, "
-                      f"{r['steps']} steps, {r['seconds']:.1f} s, met: {r['met']}", flush=True)
-        # after every scene, so that a crash keeps what was measured
-        demo_support.write_benchmark("bench_accuracy", {"quick": quick, "rows": rows})
+            for refine in ways:
+                rows.append(measure(name, start, reference, tol, refine))
+                r = rows[-1]
+                if COMM.rank == 0:
+                    print(f"{name:>11} tol {tol:7.0e} {r['refine']:>8}: achieved "
+                          f"{r['achieved']:.2e} (estimate {r['estimate']:.2e}), {r['meshes']} "
+                          f"meshes, {r['dofs']} dofs, {r['steps']} steps, "
+                          f"{r['seconds']:.1f} s, met: {r['met']}", flush=True)
+                # after every run, so that a crash keeps what was measured
+                demo_support.write_benchmark("bench_accuracy", {"quick": quick, "rows": rows})
 
 
 if __name__ == "__main__":

@@ -63,7 +63,8 @@ from .space_error import refined
 
 __all__ = ["CELLS_PER_AREA", "GROWTH", "MAX_COARSEN", "MAX_GROWTH", "MAX_MESHES", "MAX_REFINE",
            "NEAR_WIDTH", "SAFETY", "SIZES", "Adapted", "Capture", "Observable",
-           "cell_indicator", "corners", "equidistribute", "map_of", "refine_to", "size_map"]
+           "cell_indicator", "corners", "equidistribute", "map_of", "partners", "refine_to",
+           "size_map"]
 
 MAX_MESHES = 6  # the most meshes refine_to tries
 SAFETY = 0.8  # the predicted error aims this much below what the target asks
@@ -304,10 +305,14 @@ def _simulate(offer: Any, params: Any, obs: Observable, comm: Any,
     return rec, cap, seconds
 
 
-def _partners(offer: Any, params: Any) -> tuple[Any, Any]:
+def partners(offer: Any, params: Any) -> tuple[Any, Any]:
     """The run on the same mesh that the indicator compares with (degree p + 1, or p − 1
     where the scene admits no p + 1), and the companion of the estimate where that is
-    not the same run (None), the sizes halved."""
+    not the same run (None), the sizes halved.
+
+    Raises:
+        ValueError: the scene admits neither (contact at degree 1), in one line.
+    """
     fine, how = refined(params)
     if "degree" in how:
         return fine, None
@@ -316,11 +321,6 @@ def _partners(offer: Any, params: Any) -> tuple[Any, Any]:
                          f"the same mesh, but the scene admits {how} only at degree "
                          f"{params.degree}")
     return dataclasses.replace(params, degree=int(params.degree) - 1), fine
-
-
-def _halved(size_map: meshes.SizeMap) -> meshes.SizeMap:
-    return meshes.SizeMap(size_map.points, size_map.triangles, 0.5 * size_map.sizes,
-                          4.0 * size_map.cells)
 
 
 def _relative(value: float | None, other: float | None) -> float:
@@ -351,7 +351,7 @@ def refine_to(offer: Any, params: Any, target: float, comm: Any = None, *,
         raise ValueError(f"target must be a number in (0, 0.5], got target={target}")
     if isinstance(max_meshes, bool) or not isinstance(max_meshes, int) or max_meshes < 1:
         raise ValueError(f"max_meshes must be an integer >= 1, got max_meshes={max_meshes}")
-    partner, halved = _partners(offer, params)
+    partner, halved = partners(offer, params)
     p, q = int(params.degree), min(int(params.degree), int(partner.degree))
     result = Adapted(params, None)
     beta = 1.0  # the observable's error as the indicator's norm to this power
@@ -363,7 +363,8 @@ def refine_to(offer: Any, params: Any, target: float, comm: Any = None, *,
                                               rec.simulation)
         value, companion, t_comp = cap.value, cap_o.value, 0.0
         if halved is not None:  # the estimate: the same degree on the sizes halved
-            with meshes.adapted(None if result.size_map is None else _halved(result.size_map)):
+            half = None if result.size_map is None else result.size_map.scaled(0.5)
+            with meshes.adapted(half):
                 _, cap_h, t_comp = _simulate(offer, params if result.size_map else halved,
                                              observable, comm)
             companion = cap_h.value

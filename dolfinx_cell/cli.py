@@ -116,10 +116,14 @@ def _run_with_accuracy(offer: Any, params: Any, args: Any) -> tuple[dict, str]:
 
     comm = MPI.COMM_WORLD
     if args.tol is not None:
-        params, result, est, tried = space_error.meet(offer, params, args.tol, comm)
+        from . import meshes, tolerance
+
+        met = tolerance.meet(offer, params, args.tol, comm, refine=args.tol_mesh)
+        params, result, est = met.params, met.result, met.estimate
         if args.out is not None:  # the files of the mesh that met the tolerance
-            result = offer.run(params, args.out)
-        result["tol"] = {"asked": args.tol, "meshes": tried}
+            with meshes.adapted(met.size_map):
+                result = offer.run(params, args.out)
+        result["tol"] = met.as_dict(args.tol)
     else:
         result = offer.run(params, args.out)
         est = space_error.estimate(offer, params, result, comm)

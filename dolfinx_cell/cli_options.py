@@ -21,7 +21,8 @@ __all__ = ["GENERAL", "PROG", "UsageError", "join_values", "load_scene", "parse"
            "parse_params", "rank", "say", "scene_parser", "top_parser"]
 
 PROG = "dolfinx_cell"
-GENERAL = ("--out", "--json", "--series", "--progress", "--verbose", "--tol", "--no-space-error")
+GENERAL = ("--out", "--json", "--series", "--progress", "--verbose", "--tol", "--tol-mesh",
+           "--no-space-error")
 
 
 class UsageError(Exception):
@@ -97,10 +98,15 @@ def scene_parser(offer: contract.Offer, prog: str | None = None,
                        help="one accuracy for the run: rtol = TOL/2 for the time steps and "
                             "a mesh refined until the estimated spatial error of "
                             f"{', '.join(offer.space_observables)} is <= TOL/2 (relative)")
+        p.add_argument("--tol-mesh", choices=("adapted", "uniform"), default="adapted",
+                       help="with --tol: refine the mesh where the error is (adapted, where "
+                            "the scene admits it) or everywhere alike (uniform)")
         p.add_argument("--no-space-error", action="store_true",
-                       help="skip the spatial error estimate (a run on a mesh twice as "
-                            "coarse, about 15-35 %% of the run's time)")
-    return p, valued + ["--out"] + (["--tol"] if offer.space_observables else [])
+                       help="skip the spatial error estimate (a companion run at degree "
+                            "p+1 on the same mesh, or on the mesh halved: 2-8x the run's "
+                            "time)")
+    return p, valued + ["--out"] + (["--tol", "--tol-mesh"] if offer.space_observables
+                                    else [])
 
 
 def join_values(argv: Sequence[str], valued: Sequence[str]) -> list[str]:

@@ -45,11 +45,12 @@ from typing import Any
 
 from mpi4py import MPI
 
+from . import meshes
 from .errors import SolverError, ValidityStop
 from .param_groups import flat_dict
 
-__all__ = ["MAX_REFINEMENTS", "SpaceEstimate", "error_line", "estimate", "meet", "refined",
-           "time_tolerance"]
+__all__ = ["MAX_REFINEMENTS", "SpaceEstimate", "dofs_of", "error_line", "estimate", "meet",
+           "mesh_sizes", "refined", "time_half", "time_tolerance"]
 
 MAX_REFINEMENTS = 4  # the most meshes --tol tries
 SAFETY = 0.8  # the mesh is scaled below what the estimate asks for, by this factor
@@ -86,7 +87,7 @@ class SpaceEstimate:
                 "unavailable": self.unavailable}
 
 
-def _mesh_sizes(params: Any) -> dict[str, float]:
+def mesh_sizes(params: Any) -> dict[str, float]:
     """The scene's offered mesh sizes (h, and h_surface where it is offered and set)."""
     flat = flat_dict(params)
     out = {"h": float(flat["h"])} if "h" in flat else {}
@@ -106,7 +107,7 @@ def refined(params: Any) -> tuple[Any, str]:
     try:
         return dataclasses.replace(params, degree=p + 1), f"degree {p + 1} on the same mesh"
     except (ValueError, TypeError) as first:
-        sizes = _mesh_sizes(params)
+        sizes = mesh_sizes(params)
         if not sizes:
             raise ValueError(f"no companion: {first}, and the scene offers no mesh size") \
                 from None
@@ -121,11 +122,14 @@ def _degree(params: Any) -> int:
     return int(flat_dict(params).get("degree", 1))
 
 
-def estimate(offer: Any, params: Any, result: dict[str, Any], comm: Any) -> SpaceEstimate:
+def estimate(offer: Any, params: Any, result: dict[str, Any], comm: Any,
+             size_map: Any = None) -> SpaceEstimate:
     """The spatial error estimate of ``result`` (the summary of a run of ``params``) by a
     more accurate companion run of ``offer`` (see the module docstring). A companion that
     cannot be built or does not finish gives an estimate marked ``unavailable``, with the
-    reason."""
+    reason. ``size_map``: the size field the run was meshed with
+    (:func:`~dolfinx_cell.meshes.adapted`); the companion meshes with it, or with its
+    sizes halved."""
     keys = [k for k in offer.space_observables
             if isinstance(result.get(k), (int, float)) and math.isfinite(result[k])]
     values = {k: float(result[k]) for k in keys}
@@ -134,21 +138,27 @@ def estimate(offer: Any, params: Any, result: dict[str, Any], comm: Any) -> Spac
         fine, how = refined(params)
     except ValueError as exc:
         return SpaceEstimate(values, {}, p, how="none", unavailable=str(exc))
+    cut = offer.decisive_end(fine, result)  # the history after the decisive state: not run
+    fine = fine if cut is None else cut
     t0 = time.perf_counter()
+    if size_map is not None and "degree" not in how:
+        size_map = size_map.scaled(0.5)
     try:
-        other = offer.run(fine, None, comm)
+        with meshes.adapted(size_map):
+            other = offer.run(fine, None, comm)
     except (ValidityStop, SolverError, ValueError) as exc:
         return SpaceEstimate(values, {}, p, how=how,
                              unavailable=f"the companion run failed: {exc}")
     seconds = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     errors = {k: abs(float(other[k]) - v) for k, v in values.items()
               if isinstance(other.get(k), (int, float))}
-    info = {**_mesh_sizes(fine), "degree": _degree(fine), "run_time_s": seconds,
-            "dofs": _dofs(other)}
+    info = {**mesh_sizes(fine), "degree": _degree(fine), "run_time_s": seconds,
+            "dofs": dofs_of(other), "t_end": getattr(cut, "t_end", None)}
     return SpaceEstimate(values, errors, p, how, info)
 
 
-def _dofs(summary: dict[str, Any]) -> Any:
+def dofs_of(summary: dict[str, Any]) -> Any:
+    """The dofs a run's summary reports (its mesh's, or the scene's own key)."""
     mesh = summary.get("mesh")
     if isinstance(mesh, dict) and "dofs" in mesh:
         return mesh["dofs"]
@@ -192,6 +202,22 @@ def _which(est: SpaceEstimate) -> str:
     return max(rel, key=lambda k: rel[k])
 
 
+def time_half(params: Any, tol: float) -> Any:
+    """``params`` with adaptive time steps at rtol = tol/2, where the scene has them.
+
+    Raises:
+        ValueError: tol is not a number in (0, 0.5] (one line).
+    """
+    if not (isinstance(tol, float) and math.isfinite(tol) and 0 < tol <= 0.5):
+        raise ValueError(f"tol must be a number in (0, 0.5], got tol={tol}")
+    flat = flat_dict(params)
+    if "rtol" not in flat:
+        return params
+    if flat.get("dt") is None:
+        return dataclasses.replace(params, rtol=tol / 2)
+    return dataclasses.replace(params, dt=None, rtol=tol / 2)
+
+
 def meet(offer: Any, params: Any, tol: float, comm: Any,
          say: Any = None) -> tuple[Any, dict[str, Any], SpaceEstimate, list[dict[str, Any]]]:
     """Run ``params`` with ``rtol = tol/2`` (where the scene has adaptive steps) on meshes
@@ -201,13 +227,7 @@ def meet(offer: Any, params: Any, tol: float, comm: Any,
         The parameters of the last run, its summary, its estimate and one row per mesh
         tried (sizes, dofs, the estimate, the run time).
     """
-    if not (isinstance(tol, float) and math.isfinite(tol) and 0 < tol <= 0.5):
-        raise ValueError(f"tol must be a number in (0, 0.5], got tol={tol}")
-    flat = flat_dict(params)
-    if "rtol" in flat and flat.get("dt") is None:
-        params = dataclasses.replace(params, rtol=tol / 2)
-    elif "rtol" in flat:
-        params = dataclasses.replace(params, dt=None, rtol=tol / 2)
+    params = time_half(params, tol)
     target = tol / 2
     p = _degree(params)
     tried: list[dict[str, Any]] = []
@@ -216,14 +236,14 @@ def meet(offer: Any, params: Any, tol: float, comm: Any,
         result = offer.run(params, None, comm)
         est = estimate(offer, params, result, comm)
         worst = est.worst
-        tried.append({**_mesh_sizes(params), "worst_relative": worst,
+        tried.append({**mesh_sizes(params), "worst_relative": worst,
                       "run_time_s": time.perf_counter() - t0,
-                      "dofs": _dofs(result)})
+                      "dofs": dofs_of(result)})
         if say is not None:
-            say(f"--tol {tol:g}: mesh {_mesh_sizes(params)}: space ≈ {worst}")
+            say(f"--tol {tol:g}: mesh {mesh_sizes(params)}: space ≈ {worst}")
         if worst is None or worst <= target:
             return params, result, est, tried
         scale = SAFETY * (target / worst) ** (1.0 / p)
         params = dataclasses.replace(params, **{k: v * scale
-                                                for k, v in _mesh_sizes(params).items()})
+                                                for k, v in mesh_sizes(params).items()})
     return params, result, est, tried

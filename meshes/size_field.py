@@ -35,6 +35,11 @@ class SizeMap:
     sizes: np.ndarray  # (m,) the size at each corner, > 0
     cells: float  # the estimated number of cells of a mesh of this size field
 
+    def scaled(self, factor: float) -> SizeMap:
+        """The field with every size times ``factor`` (about factor⁻² times the cells)."""
+        return SizeMap(self.points, self.triangles, factor * self.sizes,
+                       self.cells / factor**2)
+
 
 _ACTIVE: contextvars.ContextVar[SizeMap | None] = contextvars.ContextVar("size_map",
                                                                         default=None)

@@ -44,6 +44,7 @@ LAYERS: list[set[str]] = [
     {"fitting", "cli_options", "space_error"},  # inverse problems; the command line's
     # parsers; the spatial error estimate (a companion run of a scene)
     {"cli_fit", "adapt"},  # the fit command; meshes adapted to a scene's error
+    {"tolerance"},  # --tol: the time steps and a mesh (adapted or uniform) that meet it
     {"cli"},  # the command line
     {"__main__"},  # python -m dolfinx_cell
 ]

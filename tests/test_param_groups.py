@@ -39,7 +39,7 @@ OPTIONS = {
                  "sigma0 t-end t-load tau1 tau2 vm-time xdmf-times",
 }
 GENERAL = {"--help", "--out", "--json", "--series", "--progress", "--verbose", "--tol",
-           "--no-space-error"}
+           "--tol-mesh", "--no-space-error"}
 
 
 def _options(scene: str) -> dict[str, object]:

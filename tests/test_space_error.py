@@ -28,6 +28,7 @@ from dolfinx_cell import space_error
 from dolfinx_cell.analytic import sphere_solution
 from dolfinx_cell.scenes import block, compression, stretcher
 from dolfinx_cell.scenes.contract import load
+from dolfinx_cell.scenes.indentation import IndentationParams
 from dolfinx_cell.scenes.sphere import SphereParams
 
 COMM = MPI.COMM_WORLD
@@ -93,20 +94,24 @@ def test_plates_effectivity(case):
     assert BAND[0] <= eff <= BAND[1], (est.errors["force_nN"], true, eff)
 
 
-def test_tol_meets_the_accuracy_it_asks_for(capsys):
+@pytest.mark.parametrize("refine", ["adapted", "uniform"])
+def test_tol_meets_the_accuracy_it_asks_for(capsys, refine):
     """``--tol 1e-4`` on a P2 sphere whose default mesh misses it: the mesh is refined
-    until the estimate is ≤ tol/2, and the true errors (Lur'e) are then ≤ tol."""
+    (adapted to the error, or uniformly) until the estimate of both strains is ≤ tol/2,
+    and the true errors (Lur'e) are then ≤ tol."""
     import json
 
     from dolfinx_cell.cli import main
 
     args = ["sphere", "--degree", "2", "--h", "0.5", "--h-surface", "0.25", "--tol", "1e-4",
-            "--json"]
+            "--tol-mesh", refine, "--json"]
     assert main(args) == 0
     out = json.loads(capsys.readouterr().out)
+    assert out["tol"]["refine"] == refine and out["tol"]["met"]
     meshes = out["tol"]["meshes"]
     assert len(meshes) >= 2 and meshes[0]["worst_relative"] > 0.5e-4  # it had to refine
     assert meshes[-1]["worst_relative"] <= 0.5e-4
+    assert out["error"]["space"]["worst_relative"] == meshes[-1]["worst_relative"]
     assert max(abs(out["rel_error_axis"]), abs(out["rel_error_equator"])) <= 1e-4
     assert out["error"]["line"].startswith("error: time: none (static), space ≈ ")
 
@@ -127,3 +132,31 @@ def test_cli_says_when_space_dominates(capsys):
     captured = capsys.readouterr()
     assert "error: time ≤ 1e-06 (adaptive steps), space ≈ " in captured.out
     assert "spatial error" not in captured.err
+
+
+def test_the_companion_stops_at_the_decisive_state():
+    """The stretcher's observables are decided at the load's end (the strain's peak, the
+    von Mises time): the companion runs to one step past it, not to t_end, and gives the
+    values of the whole run (the same steps up to there: equal to round-off)."""
+    offer = load("stretcher")
+    p = stretcher.StretcherParams(dt=0.1, degree=3)
+    result = offer.run(p, None, MPI.COMM_WORLD)
+    cut = offer.decisive_end(p, result)
+    assert cut is not None and cut.t_end == pytest.approx(2.6, rel=1e-12) and cut.t_end < p.t_end
+    short = offer.run(cut, None, MPI.COMM_WORLD)
+    for key in stretcher.SPACE_OBSERVABLES:
+        np.testing.assert_allclose(short[key], result[key], rtol=1e-12, err_msg=key)
+    assert offer.decisive_end(cut, short) is None  # nothing left to cut
+
+
+@pytest.mark.parametrize("scene, params, field, value", [
+    ("compression", compression.CompressionParams(t_end=3.0), "t_end", 1.0),
+    ("indentation", IndentationParams(t_hold=2.0), "t_hold", 0.0),
+])
+def test_hold_after_the_ramp_is_not_run_by_the_companion(scene, params, field, value):
+    """The force at the end of the ramp is the observable: the hold is cut, and a run
+    without one has nothing to cut."""
+    offer = load(scene)
+    cut = offer.decisive_end(params, {})
+    assert getattr(cut, field) == value
+    assert offer.decisive_end(cut, {}) is None

@@ -78,7 +78,7 @@ __all__ = ["CELLS", "CORE", "OBSERVABLES", "PHI", "REPORT", "SEAL_BAND", "SERIES
            "SPACE_OBSERVABLES",
            "AspirationObserver", "AspirationParams", "Params", "Suction", "aspiration_material",
            "drop_threshold", "geometry", "observe", "observers", "pipette_of", "scene",
-           "suction", "suction_force", "summarize", "tip_point"]
+           "suction", "suction_force", "summarize", "tip_point", "adapt_observable"]
 
 PN_PER_NN = 1e3
 CELLS = ("sphere", "layer")
@@ -365,6 +365,12 @@ class AspirationObserver:
 def observers(p: AspirationParams) -> list[AspirationObserver]:
     """The observers of a run (the contract derives run and simulate from them)."""
     return [AspirationObserver(p)]
+
+
+def adapt_observable(p: AspirationParams) -> tuple[str, str, None]:
+    """The record's column, its decisive state and where it is read that a mesh adapted
+    to the run's error is refined for (:mod:`dolfinx_cell.tolerance`)."""
+    return ("Lp_um", "end", None)  # the projection at the end
 
 
 def suction_force(sim: Any, p: AspirationParams) -> float:

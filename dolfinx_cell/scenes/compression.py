@@ -23,6 +23,7 @@ Units: µm, s, Pa; forces in nN (1 Pa·µm² = 1 pN). Mesh sizes are fractions o
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import fields
 from typing import Any
@@ -44,7 +45,7 @@ from ..validation import check_int, check_nu, check_unused
 
 __all__ = ["OBSERVABLES", "PENETRATION_LIMIT", "CompressionParams", "Params",
            "compression_material", "compression_scene", "hertz", "observe", "run",
-           "run_compression", "simulate"]
+           "run_compression", "simulate", "adapt_observable", "decisive_end"]
 
 PN_PER_NN = 1e3
 #: width of the band over which the mesh size grows from h_surface to h, / R
@@ -198,11 +199,27 @@ def run_compression(p: CompressionParams = CompressionParams(), out: str | None 
 
 
 def simulate(p: CompressionParams, grid: TimeGrid | None = None,
-             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None,
+             extra: tuple = ()) -> Record:
     """The scene's record (its columns include :data:`OBSERVABLES`) on ``grid``; what a
-    fit evaluates (e.g. E and η from a force-relaxation curve)."""
+    fit evaluates (e.g. E and η from a force-relaxation curve). ``extra`` observers are
+    added."""
     return runner.rerun(compression_scene(p, outputs=Outputs(xdmf=False)),
-                        [CompressionObserver(p)], grid, comm, previous)
+                        [CompressionObserver(p), *extra], grid, comm, previous)
+
+
+def decisive_end(p: CompressionParams, summary: dict[str, Any]) -> CompressionParams | None:
+    """The parameters of a run that ends once the spatial observables are decided, for
+    the spatial estimate's companion (:mod:`dolfinx_cell.space_error`), given the run's
+    ``summary``; None: they are decided at t_end. The force at the end of the ramp is
+    the observable: the hold after it is not run."""
+    return None if p.t_end <= p.t_ramp else dataclasses.replace(p, t_end=p.t_ramp)
+
+
+def adapt_observable(p: CompressionParams) -> tuple[str, str, None]:
+    """The record's column, its decisive state and where it is read that a mesh adapted
+    to the run's error is refined for (:mod:`dolfinx_cell.tolerance`)."""
+    return ("force_nN", "peak", None)  # the force at the end of the ramp: its peak
 
 
 #: the record's columns a fit can compare with data (the first is the default)

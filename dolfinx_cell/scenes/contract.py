@@ -39,6 +39,14 @@ columns that data may hold (the first is the default). ``simulate(params, grid=N
 comm=COMM_WORLD, previous=None, extra=()) -> Record`` replaces the derived one
 (:meth:`Offer.simulate`).
 
+**Spatial accuracy** (:mod:`dolfinx_cell.space_error`, ``--tol``): ``SPACE_OBSERVABLES``,
+the summary's values whose spatial error a run estimates; ``adapt_observable(params) ->
+(column, "peak" | "end", (r, z) | None)``, the record's column whose decisive state a
+mesh adapted to the run's error is refined for (it needs ``simulate`` with ``extra``;
+without it ``--tol`` refines the mesh uniformly); ``decisive_end(params, summary) ->
+Params | None``, a run that ends once those values are decided (the estimate's
+companion stops there).
+
 **Tangent sensitivities** (material parameters of a quasistatic scene without contact,
 :mod:`dolfinx_cell.fitting.tangent`): ``TANGENT_FIELDS``, the parameters that change
 only the material, and ``linear_observable(params, name) -> (sim, u) -> float``, the
@@ -153,6 +161,24 @@ class Offer:
         """The summary's values whose spatial error a run estimates
         (:mod:`dolfinx_cell.space_error`; empty: none)."""
         return tuple(getattr(self.module, "SPACE_OBSERVABLES", ()))
+
+    def decisive_end(self, params: Any, summary: dict[str, Any]) -> Any:
+        """The parameters of a run of ``params`` that ends once the spatial observables
+        of a run with ``summary`` are decided, from the scene's ``decisive_end(params,
+        summary)``; None: at t_end (or the scene does not say)."""
+        own = getattr(self.module, "decisive_end", None)
+        return own(params, summary) if callable(own) else None
+
+    def adapt_observable(self, params: Any) -> tuple[str, str, Any] | None:
+        """What a mesh adapted to the run's error (``--tol``) is refined for: the record's
+        column, its decisive state (``peak`` or ``end``) and the (r, z) where it is read
+        (None: a resultant), from the scene's ``adapt_observable(params)``; None: the
+        scene offers none, and ``--tol`` refines its mesh uniformly."""
+        own = getattr(self.module, "adapt_observable", None)
+        if not callable(own):
+            return None
+        column, at, near = own(params)
+        return str(column), str(at), near
 
     @property
     def fittable(self) -> bool:

@@ -31,6 +31,7 @@ size L: the layer's thickness, or the sphere's radius.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import fields
 from typing import Any
@@ -53,7 +54,7 @@ from . import indentation_reference as ref
 
 __all__ = ["CELLS", "CORE", "OBSERVABLES", "REPORT", "SERIES", "IndentationParams", "Params",
            "geometry", "indentation_material", "observe", "observers", "scene", "summarize",
-           "tip"]
+           "tip", "adapt_observable", "decisive_end"]
 
 PN_PER_NN = 1e3
 TIPS = ("sphere", "cone")
@@ -278,6 +279,20 @@ def observers(p: IndentationParams) -> list[IndentationObserver]:
     """The observers of a run (the contract's run and simulate are derived from them:
     ``contract.load("indentation").run(p)``, ``.simulate(p, grid)``)."""
     return [IndentationObserver(p)]
+
+
+def decisive_end(p: IndentationParams, summary: dict[str, Any]) -> IndentationParams | None:
+    """The parameters of a run that ends once the spatial observables are decided, for
+    the spatial estimate's companion (:mod:`dolfinx_cell.space_error`), given the run's
+    ``summary``; None: they are decided at t_end. The force at the end of the ramp is
+    the observable: the hold after it is not run."""
+    return None if p.t_hold == 0 else dataclasses.replace(p, t_hold=0.0)
+
+
+def adapt_observable(p: IndentationParams) -> tuple[str, str, None]:
+    """The record's column, its decisive state and where it is read that a mesh adapted
+    to the run's error is refined for (:mod:`dolfinx_cell.tolerance`)."""
+    return ("force_nN", "peak", None)  # the force at the end of the ramp: its peak
 
 
 #: the record's columns a fit can compare with data (the first is the default)

@@ -76,6 +76,7 @@ __all__ = [
     "run_pipette",
     "simulate",
     "summarize",
+    "adapt_observable",
 ]
 
 DYN_PER_CM2 = 0.1  # Pa
@@ -360,16 +361,23 @@ def run_pipette(p: PipetteParams, out: str | None = None,
 
 
 def simulate(p: PipetteParams, grid: TimeGrid | None = None,
-             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None) -> Record:
+             comm: MPI.Comm = MPI.COMM_WORLD, previous: Any = None,
+             extra: tuple = ()) -> Record:
     """The pipette's record (its columns include :data:`OBSERVABLES`) on ``grid``
     (default: the grid of ``p``); what a fit evaluates. The mesh of a ``previous``
-    simulation is reused when the geometry is the same. A run that leaves the model's
-    range raises :class:`ValidityStop`."""
-    rec = runner.rerun(pipette_scene(p, outputs=Outputs(xdmf=False)), [PipetteObserver(p)],
-                       grid, comm, previous)
+    simulation is reused when the geometry is the same; ``extra`` observers are added. A
+    run that leaves the model's range raises :class:`ValidityStop`."""
+    rec = runner.rerun(pipette_scene(p, outputs=Outputs(xdmf=False)),
+                       [PipetteObserver(p), *extra], grid, comm, previous)
     if rec.stopped is not None:
         raise ValidityStop(rec.stopped, rec.summary)
     return rec
+
+
+def adapt_observable(p: PipetteParams) -> tuple[str, str, None]:
+    """The record's column, its decisive state and where it is read that a mesh adapted
+    to the run's error is refined for (:mod:`dolfinx_cell.tolerance`)."""
+    return ("displacement_um", "end", None)  # at the end of the last level
 
 
 #: the summary's values whose spatial error a run estimates (dolfinx_cell.space_error)

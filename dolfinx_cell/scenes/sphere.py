@@ -41,7 +41,9 @@ __all__ = [
     "run",
     "run_sphere",
     "sphere_scene",
+    "simulate",
     "summarize",
+    "adapt_observable",
 ]
 
 
@@ -192,6 +194,21 @@ def run_sphere(p: SphereParams, out: str | None = None, comm: MPI.Comm = MPI.COM
                      fields={"von_mises": lambda s: von_mises(s.stress())},
                      summarize=lambda r: summarize(p, r))
     return rec.summary
+
+
+def simulate(p: SphereParams, grid: Any = None, comm: MPI.Comm = MPI.COMM_WORLD,
+             previous: Any = None, extra: tuple = ()) -> Record:
+    """The sphere's record (one row: the strains) without files, on the mesh of a
+    ``previous`` simulation when the geometry is the same; ``extra`` observers are
+    added."""
+    return runner.rerun(sphere_scene(p, outputs=Outputs(xdmf=False)),
+                        [SphereStrains(p.radius), *extra], grid, comm, previous)
+
+
+def adapt_observable(p: SphereParams) -> tuple[str, str, None]:
+    """The record's column, its decisive state and where it is read that a mesh adapted
+    to the run's error is refined for (:mod:`dolfinx_cell.tolerance`)."""
+    return ("strain_axis", "end", None)
 
 
 #: the key results the CLI prints (result key, label, unit)

@@ -25,6 +25,7 @@ inside the "< 6 % up to 2.5 s" the thesis states; strains are linear in σ0.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -61,6 +62,7 @@ __all__ = [
     "stretcher_material",
     "stretcher_scene",
     "summarize",
+    "adapt_observable", "decisive_end",
 ]
 
 
@@ -234,6 +236,26 @@ def simulate(p: StretcherParams, grid: TimeGrid | None = None,
     simulation is reused when the geometry is the same; ``extra`` observers are added."""
     return runner.rerun(stretcher_scene(p, outputs=Outputs(xdmf=False)),
                         [StretcherObserver(p), *extra], grid, comm, previous)
+
+
+def decisive_end(p: StretcherParams, summary: dict[str, Any]) -> StretcherParams | None:
+    """The parameters of a run that ends once the spatial observables are decided, for
+    the spatial estimate's companion (:mod:`dolfinx_cell.space_error`), given the run's
+    ``summary``; None: they are decided at t_end. The strain's peak and the von Mises
+    time decide them: the run ends one step (fixed steps; 1e-3 of what is left, adaptive)
+    after the later of the two."""
+    t = max(float(summary["t_peak"]), p.map_time, p.t_load)
+    end = ((math.floor(t / p.dt + 1e-9) + 1) * p.dt if p.dt is not None
+           else t + 1e-3 * (p.t_end - t))
+    if end >= p.t_end * (1 - 1e-12):
+        return None
+    return dataclasses.replace(p, t_end=end, xdmf_times=None)
+
+
+def adapt_observable(p: StretcherParams) -> tuple[str, str, tuple[float, float]]:
+    """The record's column, its decisive state and where it is read that a mesh adapted
+    to the run's error is refined for (:mod:`dolfinx_cell.tolerance`)."""
+    return ("strain_axis", "peak", (0.0, p.radius))  # read at the pole
 
 
 #: the record's columns a fit can compare with data (the first is the default)

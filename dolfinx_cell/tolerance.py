@@ -1,0 +1,122 @@
+"""One accuracy for the whole run (``--tol``): the time steps and a mesh chosen to reach it.
+
+``tol`` splits in two halves: the time steps get ``rtol = tol/2`` (the step controller),
+and the mesh is chosen so that the spatial estimate (:mod:`dolfinx_cell.space_error`) of
+every observable the scene declares is ≤ tol/2, relative. Two ways to choose it:
+
+* **adapted** (the default, where the scene admits it: an ``adapt_observable`` and a run
+  at degree p ± 1 on the same mesh): :func:`dolfinx_cell.adapt.refine_to` refines the
+  mesh where the error of the scene's principal observable is, at its decisive state,
+  and coarsens it elsewhere, until that observable's estimate meets the target. The run
+  is then estimated for *all* its observables on that mesh; where one still misses the
+  target, the whole size field is scaled by 0.8 (target/estimate)^{1/p} (at most
+  :data:`~dolfinx_cell.space_error.MAX_REFINEMENTS` meshes);
+* **uniform**: every mesh size is scaled that way (:func:`space_error.meet
+  <dolfinx_cell.space_error.meet>`). The fallback where a scene cannot be adapted (no
+  adapt observable, as the block, exact in space; no run of degree p ± 1 on the same
+  mesh), and a choice (``--tol-mesh uniform``).
+
+Either way the last mesh's run is a plain run of the scene, meshed with the size field
+found (:func:`~dolfinx_cell.meshes.adapted`), and its estimate is the one reported. The
+rows of :attr:`Met.meshes` say what each run was: ``uniform`` (a mesh scaled uniformly),
+``adapting`` (a mesh of the adaptive loop, estimated for the principal observable),
+``checked`` (the last of those again, as the scene's plain run estimated for every
+observable: it costs one more run and companion of that mesh) and ``scaled`` (its size
+field scaled).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from mpi4py import MPI
+
+from . import adapt, meshes, space_error
+
+__all__ = ["REFINE", "Met", "adaptable", "meet"]
+
+REFINE = ("adapted", "uniform")  # how --tol chooses the mesh
+
+
+@dataclass
+class Met:
+    """What :func:`meet` found: the run that meets the tolerance, and how."""
+
+    params: Any  # the run's parameters (rtol = tol/2 where the scene has adaptive steps)
+    result: dict[str, Any]  # the run's summary
+    estimate: space_error.SpaceEstimate  # its spatial estimate
+    size_map: meshes.SizeMap | None  # the size field it was meshed with (None: its sizes)
+    refine: str  # "adapted" or "uniform"
+    why_uniform: str | None = None  # why the mesh was not adapted (None: it was, or asked)
+    meshes: list[dict[str, Any]] = field(default_factory=list)  # one row per run (below)
+
+    @property
+    def meshes_tried(self) -> int:
+        """The meshes tried: a ``checked`` row is the last ``adapting`` mesh again."""
+        return sum(row["kind"] != "checked" for row in self.meshes)
+
+    def as_dict(self, tol: float) -> dict[str, Any]:
+        return {"asked": tol, "refine": self.refine, "why_uniform": self.why_uniform,
+                "met": self.estimate.worst is not None and self.estimate.worst <= tol / 2,
+                "meshes_tried": self.meshes_tried, "meshes": self.meshes}
+
+
+def adaptable(offer: Any, params: Any) -> str | None:
+    """Why ``params`` cannot be run on an adapted mesh (None: it can)."""
+    if offer.adapt_observable(params) is None:
+        return f"scene '{offer.name}' declares no observable to adapt the mesh for"
+    try:
+        adapt.partners(offer, params)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str = "adapted",
+         say: Any = None) -> Met:
+    """Run ``params`` at ``rtol = tol/2`` on a mesh whose worst relative spatial estimate
+    is ≤ tol/2 (the module docstring).
+
+    Raises:
+        ValueError: a bad ``tol`` or ``refine`` (one line, before any run).
+    """
+    comm = MPI.COMM_WORLD if comm is None else comm
+    if refine not in REFINE:
+        raise ValueError(f"refine must be one of {', '.join(REFINE)}, got refine={refine!r}")
+    start = space_error.time_half(params, tol)
+    why = adaptable(offer, start) if refine == "adapted" else None
+    if refine == "uniform" or why is not None:
+        p, result, est, tried = space_error.meet(offer, start, tol, comm, say)
+        return Met(p, result, est, None, "uniform", why,
+                   [{"kind": "uniform", **row} for row in tried])
+    column, at, near = offer.adapt_observable(start)
+    target = tol / 2
+    found = adapt.refine_to(offer, start, target, comm, observable=adapt.Observable(
+        column, at, near), say=say)
+    rows = [{"kind": "adapting", "cells": r["cells"], "dofs": r["dofs"], "observable": column,
+             "worst_relative": r["estimate"], "run_time_s": r["total_s"]} for r in found.rows]
+    size_map, p = found.size_map, int(start.degree)
+    for i in range(space_error.MAX_REFINEMENTS):
+        t0 = time.perf_counter()
+        with meshes.adapted(size_map):
+            result = offer.run(start, None, comm)
+        est = space_error.estimate(offer, start, result, comm, size_map=size_map)
+        worst = est.worst
+        rows.append({"kind": "scaled" if i else "checked", "dofs": space_error.dofs_of(result),
+                     "worst_relative": worst,
+                     "run_time_s": comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)})
+        if say is not None:
+            say(f"--tol {tol:g}: adapted mesh of {rows[-1]['dofs']} dofs: space ≈ {worst}")
+        if worst is None or worst <= target:
+            break
+        scale = space_error.SAFETY * (target / worst) ** (1.0 / p)
+        if size_map is not None:
+            size_map = size_map.scaled(scale)
+        else:  # the starting mesh met the principal observable: scale its sizes
+            start = dataclasses.replace(start, **{k: v * scale for k, v in
+                                                  space_error.mesh_sizes(start).items()})
+    return Met(start, result, est, size_map, "adapted", None, rows)
+
