@@ -6,19 +6,21 @@ twice: adapted to the error (``--tol-mesh adapted``, the default; the block, exa
 space, declares nothing to adapt for and is refined uniformly either way) and refined
 uniformly (``--tol-mesh uniform``). The achieved error is the worst relative error of
 those observables against a reference: the closed form where there is one, otherwise a
-run on a mesh finer than any tried, at rtol = 1e-6. Prints, per scene, tolerance and
-way, the achieved error, the estimate, the meshes tried, the final dofs, the steps and
-the wall time (the meshes tried and their companions included), and writes
-``bench_accuracy.json`` into ``$DOLFINX_CELL_OUT`` (default .) after every run, so that
-an interrupted run keeps what it measured.
+run on a mesh finer than any tried, at rtol = 1e-6 (1e-5 for the indentation and the
+aspiration, asked for 1e-2). Prints, per scene, tolerance and way, the achieved error,
+the estimate, the meshes tried, the final dofs, the steps and the wall time (the meshes
+tried and their companions included), and writes ``bench_accuracy.json`` into
+``$DOLFINX_CELL_OUT`` (default .) after every run, so that an interrupted run keeps what
+it measured.
 
-Run: ``python3 benchmarks/bench_accuracy.py`` (``DOLFINX_CELL_QUICK=1`` or ``CI=true``:
-the sphere and the block at tol = 1e-2 only).
+Run: ``python3 benchmarks/bench_accuracy.py [SCENE ...]`` (the scenes named, default all;
+``DOLFINX_CELL_QUICK=1`` or ``CI=true``: the sphere and the block at tol = 1e-2 only).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -27,8 +29,10 @@ from mpi4py import MPI
 
 from dolfinx_cell import demo_support, tolerance
 from dolfinx_cell.scenes import compression, pipette, sphere, stretcher
+from dolfinx_cell.scenes.aspiration import AspirationParams
 from dolfinx_cell.scenes.block import BlockParams
 from dolfinx_cell.scenes.contract import load
+from dolfinx_cell.scenes.indentation import IndentationParams
 
 COMM = MPI.COMM_WORLD
 
@@ -42,13 +46,14 @@ def _closed_block(result: dict[str, Any]) -> dict[str, float]:
     return {"peak_strain_zz": max(ex, key=abs)}
 
 
-def _fine(offer: Any, params: Any, sizes: dict[str, float]) -> Callable[[dict], dict]:
-    """A reference run of ``params`` on the mesh ``sizes`` at rtol = 1e-6 (computed once)."""
+def _fine(offer: Any, params: Any, sizes: dict[str, float],
+          rtol: float = 1e-6) -> Callable[[dict], dict]:
+    """A reference run of ``params`` on the mesh ``sizes`` at ``rtol`` (computed once)."""
     cache: dict[str, dict[str, float]] = {}
 
     def ref(_: dict[str, Any]) -> dict[str, float]:
         if not cache:
-            p = dataclasses.replace(params, dt=None, rtol=1e-6, **sizes)
+            p = dataclasses.replace(params, dt=None, rtol=rtol, **sizes)
             res = offer.run(p, None, COMM)
             cache.update({k: float(res[k]) for k in offer.space_observables})
         return cache
@@ -69,12 +74,18 @@ def cases(quick: bool) -> list[tuple[str, Any, Callable[[dict], dict], tuple[flo
     st = stretcher.StretcherParams()
     pp = pipette.PipetteParams()
     cp = compression.CompressionParams()
+    ip = IndentationParams()
+    ap = AspirationParams()
     out += [
         ("stretcher", st, _fine(load("stretcher"), st, {"h": 0.025}), (1e-2, 1e-3)),
         ("pipette", pp, _fine(load("pipette"), pp, {"h": 0.05, "h_surface": 0.025}),
          (1e-2, 1e-3)),
         ("compression", cp, _fine(load("compression"), cp, {"h": 0.05, "h_surface": 0.0125}),
          (1e-2, 1e-3)),
+        ("indentation", ip, _fine(load("indentation"), ip, {"h": 0.05, "h_surface": 0.01}, 1e-5),
+         (1e-2,)),
+        ("aspiration", ap, _fine(load("aspiration"), ap, {"h": 0.1, "h_surface": 0.00625}, 1e-5),
+         (1e-2,)),
     ]
     return out
 
@@ -95,11 +106,18 @@ def measure(name: str, start: Any, reference: Callable[[dict], dict], tol: float
             "seconds": seconds, "met": achieved <= tol, "tried": tried}
 
 
-def main() -> None:
+def main(argv: list[str]) -> None:
     demo_support.quiet()
     quick = demo_support.quick()
     rows: list[dict[str, Any]] = []
-    for name, start, reference, tols in cases(quick):
+    chosen = cases(quick)
+    unknown = set(argv) - {name for name, *_ in chosen}
+    if unknown:
+        raise SystemExit(f"bench_accuracy: no scene {', '.join(sorted(unknown))} here "
+                         f"(scenes: {', '.join(name for name, *_ in chosen)})")
+    for name, start, reference, tols in chosen:
+        if argv and name not in argv:
+            continue
         ways = (tolerance.REFINE if tolerance.adaptable(load(name), start) is None
                 else ("uniform",))
         for tol in tols:
@@ -116,4 +134,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

@@ -5,7 +5,8 @@ and the mesh is chosen so that the spatial estimate (:mod:`dolfinx_cell.space_er
 every observable the scene declares is ≤ tol/2, relative. Two ways to choose it:
 
 * **adapted** (the default, where the scene admits it: an ``adapt_observable`` and a run
-  at degree p ± 1 on the same mesh): :func:`dolfinx_cell.adapt.refine_to` refines the
+  at degree p ± 1 on the same mesh). A starting mesh that meets the target is kept.
+  Otherwise :func:`dolfinx_cell.adapt.refine_to` refines the
   mesh where the error of the scene's principal observable is, at its decisive state,
   and coarsens it elsewhere, until that observable's estimate meets the target. The run
   is then estimated for *all* its observables on that mesh; where one still misses the
@@ -19,10 +20,11 @@ every observable the scene declares is ≤ tol/2, relative. Two ways to choose i
 Either way the last mesh's run is a plain run of the scene, meshed with the size field
 found (:func:`~dolfinx_cell.meshes.adapted`), and its estimate is the one reported. The
 rows of :attr:`Met.meshes` say what each run was: ``uniform`` (a mesh scaled uniformly),
-``adapting`` (a mesh of the adaptive loop, estimated for the principal observable),
-``checked`` (the last of those again, as the scene's plain run estimated for every
-observable: it costs one more run and companion of that mesh) and ``scaled`` (its size
-field scaled).
+``start`` (the starting mesh, estimated for every observable: where it meets the target,
+nothing is adapted), ``adapting`` (a mesh of the adaptive loop, estimated for the
+principal observable; the first is the starting mesh), ``checked`` (the last of those
+again, as the scene's plain run estimated for every observable: one more run and
+companion of that mesh) and ``scaled`` (its size field scaled).
 """
 
 from __future__ import annotations
@@ -55,8 +57,11 @@ class Met:
 
     @property
     def meshes_tried(self) -> int:
-        """The meshes tried: a ``checked`` row is the last ``adapting`` mesh again."""
-        return sum(row["kind"] != "checked" for row in self.meshes)
+        """The meshes tried: the first ``adapting`` mesh is the ``start`` mesh again, and a
+        ``checked`` one the last ``adapting`` mesh."""
+        kinds = [row["kind"] for row in self.meshes]
+        return (sum(k in ("start", "uniform", "scaled") for k in kinds)
+                + max(kinds.count("adapting") - 1, 0))
 
     def as_dict(self, tol: float) -> dict[str, Any]:
         return {"asked": tol, "refine": self.refine, "why_uniform": self.why_uniform,
@@ -92,31 +97,46 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
         p, result, est, tried = space_error.meet(offer, start, tol, comm, say)
         return Met(p, result, est, None, "uniform", why,
                    [{"kind": "uniform", **row} for row in tried])
-    column, at, near = offer.adapt_observable(start)
-    target = tol / 2
-    found = adapt.refine_to(offer, start, target, comm, observable=adapt.Observable(
-        column, at, near), say=say)
-    rows = [{"kind": "adapting", "cells": r["cells"], "dofs": r["dofs"], "observable": column,
-             "worst_relative": r["estimate"], "run_time_s": r["total_s"]} for r in found.rows]
-    size_map, p = found.size_map, int(start.degree)
-    for i in range(space_error.MAX_REFINEMENTS):
+    target, p = tol / 2, int(start.degree)
+    rows: list[dict[str, Any]] = []
+
+    def check(kind: str, params: Any, size_map: meshes.SizeMap | None) -> tuple[dict, Any]:
+        """The scene's plain run on the mesh of ``params`` and ``size_map``, estimated for
+        every observable."""
         t0 = time.perf_counter()
         with meshes.adapted(size_map):
-            result = offer.run(start, None, comm)
-        est = space_error.estimate(offer, start, result, comm, size_map=size_map)
-        worst = est.worst
-        rows.append({"kind": "scaled" if i else "checked", "dofs": space_error.dofs_of(result),
-                     "worst_relative": worst,
+            result = offer.run(params, None, comm)
+        est = space_error.estimate(offer, params, result, comm, size_map=size_map)
+        rows.append({"kind": kind, "dofs": space_error.dofs_of(result),
+                     "worst_relative": est.worst,
                      "run_time_s": comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)})
         if say is not None:
-            say(f"--tol {tol:g}: adapted mesh of {rows[-1]['dofs']} dofs: space ≈ {worst}")
-        if worst is None or worst <= target:
+            say(f"--tol {tol:g}: {kind} mesh of {rows[-1]['dofs']} dofs: space ≈ {est.worst}")
+        return result, est
+
+    def met(est: Any) -> bool:
+        return est.worst is None or est.worst <= target
+
+    result, est = check("start", start, None)  # a mesh that meets it needs no adapting
+    if met(est):
+        return Met(start, result, est, None, "adapted", None, rows)
+    column, at, near = offer.adapt_observable(start)
+    found = adapt.refine_to(offer, start, target, comm, observable=adapt.Observable(
+        column, at, near), say=say)
+    rows += [{"kind": "adapting", "cells": r["cells"], "dofs": r["dofs"], "observable": column,
+              "worst_relative": r["estimate"], "run_time_s": r["total_s"]}
+             for r in found.rows]
+    size_map = found.size_map
+    if size_map is not None:  # else the starting mesh, estimated above
+        result, est = check("checked", start, size_map)
+    for _ in range(space_error.MAX_REFINEMENTS - 1):
+        if met(est):
             break
-        scale = space_error.SAFETY * (target / worst) ** (1.0 / p)
+        scale = space_error.SAFETY * (target / est.worst) ** (1.0 / p)
         if size_map is not None:
             size_map = size_map.scaled(scale)
         else:  # the starting mesh met the principal observable: scale its sizes
             start = dataclasses.replace(start, **{k: v * scale for k, v in
                                                   space_error.mesh_sizes(start).items()})
+        result, est = check("scaled", start, size_map)
     return Met(start, result, est, size_map, "adapted", None, rows)
-

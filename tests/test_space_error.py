@@ -81,14 +81,18 @@ def test_homogeneous_stretcher_effectivity():
     assert BAND[0] <= eff <= BAND[1], (est.errors["peak_strain_axis"], true, eff)
 
 
+@pytest.mark.parametrize("degree", [1, 2])
 @pytest.mark.parametrize("case", ["hertz", "plates-finite"])
-def test_plates_effectivity(case):
-    base = compression.CompressionParams(h=0.4, h_surface=0.1)
+def test_plates_effectivity(case, degree):
+    """Contact admits P1 and P2: a P1 run's companion is P2 on the same mesh, a P2 run's
+    is P2 on the mesh halved. The reference is P2 on a mesh 4x finer."""
+    base = compression.CompressionParams(h=0.4, h_surface=0.1, degree=degree)
     if case == "hertz":
         base = dataclasses.replace(base, approach=0.02, kinematics="small-strain")
     result, est = _estimate("compression", base)
-    assert "halved" in est.how  # contact admits P1/P2 only: the companion halves the mesh
-    fine = compression.run_compression(dataclasses.replace(base, h=0.1, h_surface=0.025))
+    assert ("degree 2" if degree == 1 else "halved") in est.how
+    fine = compression.run_compression(dataclasses.replace(base, degree=2, h=0.1,
+                                                           h_surface=0.025))
     true = abs(result["force_nN"] - fine["force_nN"])
     eff = est.errors["force_nN"] / true
     assert BAND[0] <= eff <= BAND[1], (est.errors["force_nN"], true, eff)
