@@ -13,7 +13,8 @@ tried and their companions included), and writes ``bench_accuracy.json`` into
 ``$DOLFINX_CELL_OUT`` (default .) after every run, so that an interrupted run keeps what
 it measured.
 
-Run: ``python3 benchmarks/bench_accuracy.py [SCENE ...]`` (the scenes named, default all;
+Run: ``python3 benchmarks/bench_accuracy.py [SCENE ...] [--tols T,T]`` (the scenes named,
+default all; the tolerances given, default each scene's;
 ``DOLFINX_CELL_QUICK=1`` or ``CI=true``: the sphere and the block at tol = 1e-2 only).
 """
 
@@ -107,20 +108,28 @@ def measure(name: str, start: Any, reference: Callable[[dict], dict], tol: float
 
 
 def main(argv: list[str]) -> None:
+    import argparse
+
     demo_support.quiet()
     quick = demo_support.quick()
     rows: list[dict[str, Any]] = []
     chosen = cases(quick)
-    unknown = set(argv) - {name for name, *_ in chosen}
+    parser = argparse.ArgumentParser(prog="bench_accuracy")
+    names = [n for n, *_ in chosen]
+    parser.add_argument("scenes", nargs="*", help=f"of {', '.join(names)} (default: all)")
+    parser.add_argument("--tols", type=lambda s: tuple(float(v) for v in s.split(",")),
+                        default=None, help="the tolerances, comma-separated (default: "
+                                           "each scene's own)")
+    args = parser.parse_args(argv)
+    unknown = sorted(set(args.scenes) - set(names))
     if unknown:
-        raise SystemExit(f"bench_accuracy: no scene {', '.join(sorted(unknown))} here "
-                         f"(scenes: {', '.join(name for name, *_ in chosen)})")
+        parser.error(f"no scene {', '.join(unknown)} (scenes: {', '.join(names)})")
     for name, start, reference, tols in chosen:
-        if argv and name not in argv:
+        if args.scenes and name not in args.scenes:
             continue
         ways = (tolerance.REFINE if tolerance.adaptable(load(name), start) is None
                 else ("uniform",))
-        for tol in tols:
+        for tol in args.tols or tols:
             for refine in ways:
                 rows.append(measure(name, start, reference, tol, refine))
                 r = rows[-1]

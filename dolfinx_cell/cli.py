@@ -124,6 +124,11 @@ def _run_with_accuracy(offer: Any, params: Any, args: Any) -> tuple[dict, str]:
             with meshes.adapted(met.size_map):
                 result = offer.run(params, args.out)
         result["tol"] = met.as_dict(args.tol)
+        if not result["tol"]["met"]:
+            worst = "not estimated" if est.worst is None else f"≈ {est.worst:.2g}"
+            say(f"warning: --tol {args.tol:g} not met: space {worst} after "
+                f"{met.meshes_tried} meshes: ask for less, or raise the cell limit "
+                f"({meshes.MAX_CELLS_ENV}={meshes.max_cells()})")
     else:
         result = offer.run(params, args.out)
         est = space_error.estimate(offer, params, result, comm)

@@ -244,6 +244,9 @@ def meet(offer: Any, params: Any, tol: float, comm: Any,
         if worst is None or worst <= target:
             return params, result, est, tried
         scale = SAFETY * (target / worst) ** (1.0 / p)
-        params = dataclasses.replace(params, **{k: v * scale
-                                                for k, v in mesh_sizes(params).items()})
+        try:
+            params = dataclasses.replace(params, **{k: v * scale
+                                                    for k, v in mesh_sizes(params).items()})
+        except ValueError:  # a mesh over the cell limit: not met, and the summary says so
+            break
     return params, result, est, tried

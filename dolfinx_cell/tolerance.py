@@ -64,6 +64,7 @@ class Met:
                 + max(kinds.count("adapting") - 1, 0))
 
     def as_dict(self, tol: float) -> dict[str, Any]:
+        """What the summary's ``tol`` says: asked, how, whether met, the runs."""
         return {"asked": tol, "refine": self.refine, "why_uniform": self.why_uniform,
                 "met": self.estimate.worst is not None and self.estimate.worst <= tol / 2,
                 "meshes_tried": self.meshes_tried, "meshes": self.meshes}
@@ -134,6 +135,8 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
             break
         scale = space_error.SAFETY * (target / est.worst) ** (1.0 / p)
         if size_map is not None:
+            if size_map.scaled(scale).cells > meshes.max_cells():
+                break  # not met: the summary says so, and the CLI warns
             size_map = size_map.scaled(scale)
         else:  # the starting mesh met the principal observable: scale its sizes
             start = dataclasses.replace(start, **{k: v * scale for k, v in
