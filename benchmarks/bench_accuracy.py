@@ -6,8 +6,10 @@ twice: adapted to the error (``--tol-mesh adapted``, the default; the block, exa
 space, declares nothing to adapt for and is refined uniformly either way) and refined
 uniformly (``--tol-mesh uniform``). The achieved error is the worst relative error of
 those observables against a reference: the closed form where there is one, otherwise a
-run on a mesh finer than any tried, at rtol = 1e-6 (1e-5 for the indentation and the
-aspiration, asked for 1e-2). Prints, per scene, tolerance and way, the achieved error,
+run on a mesh finer than any tried, at rtol = 1e-6 (1e-5 for the aspiration, asked for
+1e-2). The indentation is measured in ``bench_adaptive_mesh.py`` (Hertz), against a
+reference 8× finer: a reference here would be the estimate's own companion (the sizes
+halved) or 200 000 dofs. Prints, per scene, tolerance and way, the achieved error,
 the estimate, the meshes tried, the final dofs, the steps and the wall time (the meshes
 tried and their companions included), and writes ``bench_accuracy.json`` into
 ``$DOLFINX_CELL_OUT`` (default .) after every run, so that an interrupted run keeps what
@@ -33,7 +35,6 @@ from dolfinx_cell.scenes import compression, pipette, sphere, stretcher
 from dolfinx_cell.scenes.aspiration import AspirationParams
 from dolfinx_cell.scenes.block import BlockParams
 from dolfinx_cell.scenes.contract import load
-from dolfinx_cell.scenes.indentation import IndentationParams
 
 COMM = MPI.COMM_WORLD
 
@@ -75,7 +76,6 @@ def cases(quick: bool) -> list[tuple[str, Any, Callable[[dict], dict], tuple[flo
     st = stretcher.StretcherParams()
     pp = pipette.PipetteParams()
     cp = compression.CompressionParams()
-    ip = IndentationParams()
     ap = AspirationParams()
     out += [
         ("stretcher", st, _fine(load("stretcher"), st, {"h": 0.025}), (1e-2, 1e-3)),
@@ -83,8 +83,6 @@ def cases(quick: bool) -> list[tuple[str, Any, Callable[[dict], dict], tuple[flo
          (1e-2, 1e-3)),
         ("compression", cp, _fine(load("compression"), cp, {"h": 0.05, "h_surface": 0.0125}),
          (1e-2, 1e-3)),
-        ("indentation", ip, _fine(load("indentation"), ip, {"h": 0.05, "h_surface": 0.01}, 1e-5),
-         (1e-2,)),
         ("aspiration", ap, _fine(load("aspiration"), ap, {"h": 0.1, "h_surface": 0.00625}, 1e-5),
          (1e-2,)),
     ]

@@ -7,15 +7,17 @@ that decides the observable (:class:`Capture`: its peak, or the end), and on eac
     η_K² = ∫_K ε(u_{p+1} − u_p) : ε(u_{p+1} − u_p) w dr dz
 
 is the strain-norm error of u_p there (ε the axisymmetric strain, hoop term included).
-Both displacements live on one mesh, so the difference is exact: no interpolation
-between meshes (which dolfinx 0.5 does not have). The weight w is 1: the (r, z) area, not
-the volume r dr dz, since the observables sit on the axis (the pole's displacement, the
-force of a tip there), where the volume would make the cells count least. For a value
-read at a point (``Observable.near``) w = 1/(d + δ), d the distance to it: a stand-in for
-the decay of the observable's influence (its dual solution) away from it. Where a scene
-admits no degree p + 1 (contact: P1 and P2 only), a P2 run is compared with the P1 run
-on the same mesh (the indicator of u_1's error, which sits where u_2's does) and its
-estimate is the P2 run on the sizes halved, as in :mod:`~dolfinx_cell.space_error`.
+Both displacements live on one mesh: no interpolation between meshes (dolfinx 0.5 has
+none). w = 1 is the (r, z) area, not the volume r dr dz: the observables sit on the axis,
+where the volume would make the cells count least. For a value read at a point
+(``Observable.near``) w = 1/(d + δ), d the distance to it: a stand-in for the decay of
+the observable's dual solution away from it. (1/(d + δ)² serves the pole's strain alone
+better, 600 against 754 dofs at 1e-3 on the stretcher, but starves the cortex's inner
+boundary, where its von Mises maximum lies: ``--tol 1e-3`` then needs 41 324 dofs
+against 5 724.) Where a scene admits no degree p + 1
+(contact: P1 and P2 only), a P2 run is compared with the P1 run on the same mesh (the
+indicator of u_1's error, which sits where u_2's does) and its estimate is the P2 run
+on the sizes halved, as in :mod:`~dolfinx_cell.space_error`.
 
 **The size field.** On a cell of size h the error density d = η_K² / (A_K h^{2q}) is a
 property of the solution (A_K its area, q the degree whose error η measures). A mesh of

@@ -24,6 +24,11 @@ The price is a second run: at degree p + 1 about 2.3× the dofs (P2 → P3 in 2D
 2–4× the time; on the halved mesh 4× the dofs and 4–8× the time. ``--no-space-error``
 skips it.
 
+**Transients.** The companion runs the history up to the state that decides the
+observables (a scene's ``decisive_end``: the stretcher's peak, the end of a ramp) and
+stops there; it cannot start later, since the history variables there depend on every
+earlier step.
+
 **The time part.** On adaptive steps the time error is the controller's tolerance
 ``rtol`` (met within a factor 3 on every closed-form case, ``docs/time_stepping.md``);
 fixed steps carry no estimate. The companion takes the same fixed steps, or its own
@@ -138,7 +143,10 @@ def estimate(offer: Any, params: Any, result: dict[str, Any], comm: Any,
         fine, how = refined(params)
     except ValueError as exc:
         return SpaceEstimate(values, {}, p, how="none", unavailable=str(exc))
-    cut = offer.decisive_end(fine, result)  # the history after the decisive state: not run
+    try:  # the history after the decisive state is not run
+        cut = offer.decisive_end(fine, result)
+    except ValueError:  # parameters a shorter run does not admit: the whole run
+        cut = None
     fine = fine if cut is None else cut
     t0 = time.perf_counter()
     if size_map is not None and "degree" not in how:
