@@ -125,7 +125,7 @@ def main(argv: list[str]) -> None:
     for name, start, reference, tols in chosen:
         if args.scenes and name not in args.scenes:
             continue
-        ways = (tolerance.REFINE if tolerance.adaptable(load(name), start) is None
+        ways = (("adapted", "uniform") if tolerance.adaptable(load(name), start) is None
                 else ("uniform",))
         for tol in args.tols or tols:
             for refine in ways:

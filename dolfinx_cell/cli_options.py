@@ -98,9 +98,10 @@ def scene_parser(offer: contract.Offer, prog: str | None = None,
                        help="one accuracy for the run: rtol = TOL/2 for the time steps and "
                             "a mesh refined until the estimated spatial error of "
                             f"{', '.join(offer.space_observables)} is <= TOL/2 (relative)")
-        p.add_argument("--tol-mesh", choices=("adapted", "uniform"), default="adapted",
+        p.add_argument("--tol-mesh", choices=("auto", "adapted", "uniform"), default="auto",
                        help="with --tol: refine the mesh where the error is (adapted, where "
-                            "the scene admits it) or everywhere alike (uniform)")
+                            "the scene admits it), everywhere alike (uniform), or as the "
+                            f"scene does best (auto: {offer.tol_mesh[0]})")
         p.add_argument("--no-space-error", action="store_true",
                        help="skip the spatial error estimate (a companion run at degree "
                             "p+1 on the same mesh, or on the mesh halved: 2-8x the run's "

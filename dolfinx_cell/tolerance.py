@@ -4,7 +4,7 @@
 and the mesh is chosen so that the spatial estimate (:mod:`dolfinx_cell.space_error`) of
 every observable the scene declares is ≤ tol/2, relative. Two ways to choose it:
 
-* **adapted** (the default, where the scene admits it: an ``adapt_observable`` and a run
+* **adapted** (where the scene admits it: an ``adapt_observable`` and a run
   at degree p ± 1 on the same mesh). A starting mesh that meets the target is kept.
   Otherwise :func:`dolfinx_cell.adapt.refine_to` refines the
   mesh where the error of the scene's principal observable is, at its decisive state,
@@ -16,6 +16,11 @@ every observable the scene declares is ≤ tol/2, relative. Two ways to choose i
   <dolfinx_cell.space_error.meet>`). The fallback where a scene cannot be adapted (no
   adapt observable, as the block, exact in space; no run of degree p ± 1 on the same
   mesh), and a choice (``--tol-mesh uniform``).
+
+``auto`` (the default) takes the scene's own choice, ``TOL_MESH = (way, why)`` (default
+adapted): the plates and the pipette refine uniformly, since their graded default
+meshes, refined uniformly, reached 1e-4 with fewer dofs and in less time than adapted
+ones (``benchmarks/bench_accuracy.py``).
 
 Either way the last mesh's run is a plain run of the scene, meshed with the size field
 found (:func:`~dolfinx_cell.meshes.adapted`), and its estimate is the one reported. The
@@ -38,9 +43,9 @@ from mpi4py import MPI
 
 from . import adapt, meshes, space_error
 
-__all__ = ["REFINE", "Met", "adaptable", "meet"]
+__all__ = ["REFINE", "Met", "adaptable", "choose", "meet"]
 
-REFINE = ("adapted", "uniform")  # how --tol chooses the mesh
+REFINE = ("auto", "adapted", "uniform")  # how --tol chooses the mesh (auto: as the scene says)
 
 
 @dataclass
@@ -81,7 +86,28 @@ def adaptable(offer: Any, params: Any) -> str | None:
     return None
 
 
-def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str = "adapted",
+def choose(offer: Any, params: Any, refine: str = "auto") -> tuple[str, str | None]:
+    """How ``--tol`` refines the mesh of ``params`` when asked for ``refine``, and why it
+    does not adapt it (None: it does, or uniform was asked for). ``auto`` takes the
+    scene's ``TOL_MESH`` (default adapted); adapted falls back to uniform where the scene
+    cannot be adapted.
+
+    Raises:
+        ValueError: ``refine`` is none of :data:`REFINE` (one line).
+    """
+    if refine not in REFINE:
+        raise ValueError(f"refine must be one of {', '.join(REFINE)}, got refine={refine!r}")
+    if refine == "auto":
+        refine, why = offer.tol_mesh
+        if refine == "uniform":
+            return "uniform", f"scene '{offer.name}' refines uniformly: {why}"
+    if refine == "uniform":
+        return "uniform", None
+    why = adaptable(offer, params)
+    return ("uniform", why) if why is not None else ("adapted", None)
+
+
+def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str = "auto",
          say: Any = None) -> Met:
     """Run ``params`` at ``rtol = tol/2`` on a mesh whose worst relative spatial estimate
     is ≤ tol/2 (the module docstring).
@@ -93,8 +119,8 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
     if refine not in REFINE:
         raise ValueError(f"refine must be one of {', '.join(REFINE)}, got refine={refine!r}")
     start = space_error.time_half(params, tol)
-    why = adaptable(offer, start) if refine == "adapted" else None
-    if refine == "uniform" or why is not None:
+    refine, why = choose(offer, start, refine)
+    if refine == "uniform":
         p, result, est, tried = space_error.meet(offer, start, tol, comm, say)
         return Met(p, result, est, None, "uniform", why,
                    [{"kind": "uniform", **row} for row in tried])

@@ -13,6 +13,7 @@ from dolfinx_cell import tolerance
 from dolfinx_cell.scenes.block import BlockParams
 from dolfinx_cell.scenes.compression import CompressionParams
 from dolfinx_cell.scenes.contract import load
+from dolfinx_cell.scenes.pipette import PipetteParams
 from dolfinx_cell.scenes.sphere import SphereParams
 from dolfinx_cell.scenes.stretcher import StretcherParams
 
@@ -25,6 +26,24 @@ from dolfinx_cell.scenes.stretcher import StretcherParams
 ])
 def test_adaptable_scenes(scene, params):
     assert tolerance.adaptable(load(scene), params) is None
+
+
+@pytest.mark.parametrize("scene, params, refine, way, why", [
+    ("sphere", SphereParams(degree=2), "auto", "adapted", None),
+    ("stretcher", StretcherParams(), "auto", "adapted", None),
+    ("compression", CompressionParams(), "auto", "uniform", "refines uniformly"),
+    ("pipette", PipetteParams(), "auto", "uniform", "refines uniformly"),
+    ("compression", CompressionParams(), "adapted", "adapted", None),  # asked for
+    ("block", BlockParams(), "auto", "uniform", "declares no observable"),
+    ("block", BlockParams(), "adapted", "uniform", "declares no observable"),
+    ("sphere", SphereParams(), "uniform", "uniform", None),
+])
+def test_how_tol_refines_and_why(scene, params, refine, way, why):
+    """auto takes the scene's choice (the plates and the pipette: uniform, measured);
+    adapted falls back to uniform where nothing can be adapted, and says why."""
+    got, reason = tolerance.choose(load(scene), params, refine)
+    assert got == way
+    assert reason is None if why is None else why in reason
 
 
 def test_not_adaptable_says_why():

@@ -45,7 +45,7 @@ from ..validation import check_int, check_nu, check_unused
 
 __all__ = ["OBSERVABLES", "PENETRATION_LIMIT", "CompressionParams", "Params",
            "compression_material", "compression_scene", "hertz", "observe", "run",
-           "run_compression", "simulate", "adapt_observable", "decisive_end"]
+           "run_compression", "simulate", "TOL_MESH", "adapt_observable", "decisive_end"]
 
 PN_PER_NN = 1e3
 #: width of the band over which the mesh size grows from h_surface to h, / R
@@ -214,6 +214,12 @@ def decisive_end(p: CompressionParams, summary: dict[str, Any]) -> CompressionPa
     ``summary``; None: they are decided at t_end. The force at the end of the ramp is
     the observable: the hold after it is not run."""
     return None if p.t_end <= p.t_ramp else dataclasses.replace(p, t_end=p.t_ramp)
+
+
+#: how --tol refines the mesh by default: uniformly, as measured at 1e-4
+#: (uniform against adapted: 1 440 against 4 344 dofs, 16 against 147 s)
+TOL_MESH = ("uniform", "its graded default mesh, refined uniformly, reached 1e-4 with "
+            "fewer dofs and in less time than adapted meshes (benchmarks/bench_accuracy.py)")
 
 
 def adapt_observable(p: CompressionParams) -> tuple[str, str, None]:

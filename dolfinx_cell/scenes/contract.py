@@ -45,7 +45,8 @@ the summary's values whose spatial error a run estimates; ``adapt_observable(par
 mesh adapted to the run's error is refined for (it needs ``simulate`` with ``extra``;
 without it ``--tol`` refines the mesh uniformly); ``decisive_end(params, summary) ->
 Params | None``, a run that ends once those values are decided (the estimate's
-companion stops there).
+companion stops there); ``TOL_MESH = ("adapted" | "uniform", why)``, how ``--tol``
+refines the mesh by default (adapted).
 
 **Tangent sensitivities** (material parameters of a quasistatic scene without contact,
 :mod:`dolfinx_cell.fitting.tangent`): ``TANGENT_FIELDS``, the parameters that change
@@ -161,6 +162,16 @@ class Offer:
         """The summary's values whose spatial error a run estimates
         (:mod:`dolfinx_cell.space_error`; empty: none)."""
         return tuple(getattr(self.module, "SPACE_OBSERVABLES", ()))
+
+    @property
+    def tol_mesh(self) -> tuple[str, str | None]:
+        """How ``--tol`` refines the scene's mesh by default, and why: the scene's
+        ``TOL_MESH = ("adapted" | "uniform", why)``; default adapted."""
+        way, why = getattr(self.module, "TOL_MESH", ("adapted", None))
+        if way not in ("adapted", "uniform"):
+            raise SceneUnavailable(f"scene '{self.name}': TOL_MESH must be adapted or "
+                                   f"uniform, got {way!r}")
+        return str(way), why
 
     def decisive_end(self, params: Any, summary: dict[str, Any]) -> Any:
         """The parameters of a run of ``params`` that ends once the spatial observables

@@ -76,7 +76,7 @@ __all__ = [
     "run_pipette",
     "simulate",
     "summarize",
-    "adapt_observable",
+    "TOL_MESH", "adapt_observable",
 ]
 
 DYN_PER_CM2 = 0.1  # Pa
@@ -372,6 +372,12 @@ def simulate(p: PipetteParams, grid: TimeGrid | None = None,
     if rec.stopped is not None:
         raise ValidityStop(rec.stopped, rec.summary)
     return rec
+
+
+#: how --tol refines the mesh by default: uniformly, as measured at 1e-4
+#: (uniform against adapted: 5 702 against 8 360 dofs, 485 against 2 282 s)
+TOL_MESH = ("uniform", "its graded default mesh, refined uniformly, reached 1e-4 with "
+            "fewer dofs and in less time than adapted meshes (benchmarks/bench_accuracy.py)")
 
 
 def adapt_observable(p: PipetteParams) -> tuple[str, str, None]:
