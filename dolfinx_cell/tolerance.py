@@ -116,8 +116,6 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
         ValueError: a bad ``tol`` or ``refine`` (one line, before any run).
     """
     comm = MPI.COMM_WORLD if comm is None else comm
-    if refine not in REFINE:
-        raise ValueError(f"refine must be one of {', '.join(REFINE)}, got refine={refine!r}")
     start = space_error.time_half(params, tol)
     refine, why = choose(offer, start, refine)
     if refine == "uniform":
@@ -165,7 +163,10 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
                 break  # not met: the summary says so, and the CLI warns
             size_map = size_map.scaled(scale)
         else:  # the starting mesh met the principal observable: scale its sizes
-            start = dataclasses.replace(start, **{k: v * scale for k, v in
-                                                  space_error.mesh_sizes(start).items()})
+            try:
+                start = dataclasses.replace(start, **{k: v * scale for k, v in
+                                                      space_error.mesh_sizes(start).items()})
+            except ValueError:  # a mesh over the cell limit: not met
+                break
         result, est = check("scaled", start, size_map)
     return Met(start, result, est, size_map, "adapted", None, rows)
