@@ -28,7 +28,7 @@ shared machine vary by 2x). ``>`` marks an error below every uniform mesh tried 
 ratio is then a lower bound).
 
 Then ``--tol``-like loops reach a target estimate: the uniform one scales h by
-0.8 (target/estimate)^{1/p} (what :func:`dolfinx_cell.space_error.meet` does, with the
+0.8 (target/estimate)^{1/p} (what ``--tol-mesh uniform`` does, with the
 same fixed steps), the adaptive one is :func:`~dolfinx_cell.adapt.refine_to`; each
 reports its final dofs, its achieved error and its whole time (every mesh tried, the
 companions included).
@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_cell import adapt, demo_support, meshes, space_error
+from dolfinx_cell import adapt, demo_support, meshes, space_error, tolerance
 from dolfinx_cell.io import save_figure
 from dolfinx_cell.scenes.contract import load
 from dolfinx_cell.scenes.indentation import IndentationParams
@@ -147,23 +147,21 @@ def _at_error(cost: np.ndarray, env: np.ndarray, err: float) -> tuple[float, boo
 
 def _uniform_loop(offer: Any, params: Any, key: str, ref: float, target: float) -> dict:
     """Scale h (and h_surface) by 0.8 (target/estimate)^{1/p} until the estimate is ≤
-    target (at most space_error.MAX_REFINEMENTS meshes; fixed steps kept)."""
+    target (at most tolerance.MAX_REFINEMENTS meshes; fixed steps kept)."""
     t0, p, rows = time.perf_counter(), int(params.degree), []
-    for _ in range(space_error.MAX_REFINEMENTS):
-        try:
-            res = offer.run(params, None, COMM)
-        except ValueError as exc:  # a mesh over the cell limit
-            rows.append({"h": params.h, "refused": str(exc)})
-            break
+    for _ in range(tolerance.MAX_REFINEMENTS):
+        res = offer.run(params, None, COMM)
         est = space_error.estimate(offer, params, res, COMM)
         e = est.relative.get(key)
         rows.append({"h": params.h, "dofs": res["num_dofs"], "estimate": e,
                      "error": abs(float(res[key]) / ref - 1.0)})
         if e is None or e <= target:
             break
-        scale = space_error.SAFETY * (target / e) ** (1.0 / p)
-        params = dataclasses.replace(params, **{k: v * scale for k, v in (
-            ("h", params.h), ("h_surface", params.h_surface)) if v is not None})
+        nxt = tolerance.next_mesh(params, None, tolerance.SAFETY * (target / e) ** (1.0 / p))
+        if nxt is None:
+            rows.append({"refused": "the next mesh exceeds the cell limit"})
+            break
+        params = nxt[0]
     last = [r for r in rows if "dofs" in r][-1]
     return {"kind": "uniform", "target": target, "meshes": len(rows), "dofs": last["dofs"],
             "estimate": last["estimate"], "error": last["error"],

@@ -35,14 +35,13 @@ field is given to gmsh as a view on the previous mesh's triangles
 their cells'), with a skirt of triangles beyond the boundary so that the curved boundary
 lies inside it.
 
-**The loop.** :func:`refine_to` starts from the parameters' own (coarse) mesh and
-iterates run, companion, indicator, size field and a new mesh until the estimate of the
-observable meets the target: the adaptive counterpart of :func:`space_error.meet
-<dolfinx_cell.space_error.meet>`, which scales the whole mesh. A run on the last mesh is
-``with meshes.adapted(found.size_map): offer.run(found.params)``: the size field reaches a
-scene's mesh through :func:`~dolfinx_cell.meshes.adapted`, with the scene's code
-untouched. A scene admits it when its ``simulate`` takes ``extra`` observers. Keep the
-time steps fixed (``dt``), or the companion's adaptive steps differ from the run's.
+**The loop.** :func:`refine_to` (what ``--tol`` runs, :mod:`dolfinx_cell.tolerance`)
+starts from the parameters' own mesh and iterates run, companion, indicator, size field
+and a new mesh until the observable's estimate meets the target. A run on the last mesh
+is ``with meshes.adapted(found.size_map): offer.run(found.params)``, the scene's code
+untouched; a scene admits it when its ``simulate`` takes ``extra`` observers. On
+adaptive steps each run takes its own steps, so the two decisive states also differ by
+the time error, of order rtol (``--tol`` sets rtol to the spatial target).
 """
 
 from __future__ import annotations

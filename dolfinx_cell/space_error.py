@@ -1,4 +1,4 @@
-"""How accurate a run's observables are in space, and a mesh chosen to reach an accuracy.
+"""How accurate a run's observables are in space.
 
 **The estimate.** A run is repeated, with the same time steps, by a *companion* that is
 more accurate: the next element degree p + 1 on the same mesh, or, where a scene admits
@@ -34,10 +34,7 @@ earlier step.
 fixed steps carry no estimate. The companion takes the same fixed steps, or its own
 adaptive steps at the same ``rtol``, so that the difference is spatial to ≈ 2 rtol.
 
-**``--tol``** asks for one accuracy: half of it for the time steps (``rtol``), half for
-the worst relative spatial error of the scene's observables. The mesh sizes are scaled
-by 0.8 (target/estimate)^{1/p} until the estimate meets the target, at most
-:data:`MAX_REFINEMENTS` meshes.
+A mesh chosen to reach an accuracy (``--tol``) is :mod:`dolfinx_cell.tolerance`'s.
 """
 
 from __future__ import annotations
@@ -54,11 +51,9 @@ from . import meshes
 from .errors import SolverError, ValidityStop
 from .param_groups import flat_dict
 
-__all__ = ["MAX_REFINEMENTS", "SpaceEstimate", "dofs_of", "error_line", "estimate", "meet",
-           "mesh_sizes", "refined", "time_half", "time_tolerance"]
+__all__ = ["SpaceEstimate", "degree_of", "dofs_of", "error_line", "estimate", "mesh_sizes",
+           "refined", "time_tolerance"]
 
-MAX_REFINEMENTS = 4  # the most meshes --tol tries
-SAFETY = 0.8  # the mesh is scaled below what the estimate asks for, by this factor
 WARN_FACTOR = 10.0  # warn when the space part exceeds the time tolerance by this much
 
 
@@ -108,7 +103,7 @@ def refined(params: Any) -> tuple[Any, str]:
     Raises:
         ValueError: neither companion is admitted (one line naming why).
     """
-    p = _degree(params)
+    p = degree_of(params)
     try:
         return dataclasses.replace(params, degree=p + 1), f"degree {p + 1} on the same mesh"
     except (ValueError, TypeError) as first:
@@ -123,7 +118,8 @@ def refined(params: Any) -> tuple[Any, str]:
             raise ValueError(f"no companion: {first}; {second}") from None
 
 
-def _degree(params: Any) -> int:
+def degree_of(params: Any) -> int:
+    """The element degree of ``params`` (1 where the scene offers none)."""
     return int(flat_dict(params).get("degree", 1))
 
 
@@ -138,7 +134,7 @@ def estimate(offer: Any, params: Any, result: dict[str, Any], comm: Any,
     keys = [k for k in offer.space_observables
             if isinstance(result.get(k), (int, float)) and math.isfinite(result[k])]
     values = {k: float(result[k]) for k in keys}
-    p = _degree(params)
+    p = degree_of(params)
     try:
         fine, how = refined(params)
     except ValueError as exc:
@@ -160,7 +156,7 @@ def estimate(offer: Any, params: Any, result: dict[str, Any], comm: Any,
     seconds = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     errors = {k: abs(float(other[k]) - v) for k, v in values.items()
               if isinstance(other.get(k), (int, float))}
-    info = {**mesh_sizes(fine), "degree": _degree(fine), "run_time_s": seconds,
+    info = {**mesh_sizes(fine), "degree": degree_of(fine), "run_time_s": seconds,
             "dofs": dofs_of(other), "t_end": getattr(cut, "t_end", None)}
     return SpaceEstimate(values, errors, p, how, info)
 
@@ -208,53 +204,3 @@ def error_line(result: dict[str, Any], est: SpaceEstimate) -> tuple[str, str | N
 def _which(est: SpaceEstimate) -> str:
     rel = est.relative
     return max(rel, key=lambda k: rel[k])
-
-
-def time_half(params: Any, tol: float) -> Any:
-    """``params`` with adaptive time steps at rtol = tol/2, where the scene has them.
-
-    Raises:
-        ValueError: tol is not a number in (0, 0.5] (one line).
-    """
-    if not (isinstance(tol, float) and math.isfinite(tol) and 0 < tol <= 0.5):
-        raise ValueError(f"tol must be a number in (0, 0.5], got tol={tol}")
-    flat = flat_dict(params)
-    if "rtol" not in flat:
-        return params
-    if flat.get("dt") is None:
-        return dataclasses.replace(params, rtol=tol / 2)
-    return dataclasses.replace(params, dt=None, rtol=tol / 2)
-
-
-def meet(offer: Any, params: Any, tol: float, comm: Any,
-         say: Any = None) -> tuple[Any, dict[str, Any], SpaceEstimate, list[dict[str, Any]]]:
-    """Run ``params`` with ``rtol = tol/2`` (where the scene has adaptive steps) on meshes
-    refined until the worst relative spatial estimate is ≤ tol/2.
-
-    Returns:
-        The parameters of the last run, its summary, its estimate and one row per mesh
-        tried (sizes, dofs, the estimate, the run time).
-    """
-    params = time_half(params, tol)
-    target = tol / 2
-    p = _degree(params)
-    tried: list[dict[str, Any]] = []
-    for _ in range(MAX_REFINEMENTS):
-        t0 = time.perf_counter()
-        result = offer.run(params, None, comm)
-        est = estimate(offer, params, result, comm)
-        worst = est.worst
-        tried.append({**mesh_sizes(params), "worst_relative": worst,
-                      "run_time_s": time.perf_counter() - t0,
-                      "dofs": dofs_of(result)})
-        if say is not None:
-            say(f"--tol {tol:g}: mesh {mesh_sizes(params)}: space ≈ {worst}")
-        if worst is None or worst <= target:
-            return params, result, est, tried
-        scale = SAFETY * (target / worst) ** (1.0 / p)
-        try:
-            params = dataclasses.replace(params, **{k: v * scale
-                                                    for k, v in mesh_sizes(params).items()})
-        except ValueError:  # a mesh over the cell limit: not met, and the summary says so
-            break
-    return params, result, est, tried

@@ -11,11 +11,10 @@ every observable the scene declares is ≤ tol/2, relative. Two ways to choose i
   and coarsens it elsewhere, until that observable's estimate meets the target. The run
   is then estimated for *all* its observables on that mesh; where one still misses the
   target, the whole size field is scaled by 0.8 (target/estimate)^{1/p} (at most
-  :data:`~dolfinx_cell.space_error.MAX_REFINEMENTS` meshes);
-* **uniform**: every mesh size is scaled that way (:func:`space_error.meet
-  <dolfinx_cell.space_error.meet>`). The fallback where a scene cannot be adapted (no
-  adapt observable, as the block, exact in space; no run of degree p ± 1 on the same
-  mesh), and a choice (``--tol-mesh uniform``).
+  :data:`MAX_REFINEMENTS` meshes);
+* **uniform**: every mesh size is scaled that way, from the starting mesh. The fallback
+  where a scene cannot be adapted (no adapt observable, as the block, exact in space; no
+  run of degree p ± 1 on the same mesh), and a choice (``--tol-mesh uniform``).
 
 ``auto`` (the default) takes the scene's own choice, ``TOL_MESH = (way, why)`` (default
 adapted): the plates and the pipette refine uniformly, since their graded default
@@ -35,6 +34,7 @@ companion of that mesh) and ``scaled`` (its size field scaled).
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -42,10 +42,14 @@ from typing import Any
 from mpi4py import MPI
 
 from . import adapt, meshes, space_error
+from .param_groups import flat_dict
 
-__all__ = ["REFINE", "Met", "adaptable", "choose", "meet"]
+__all__ = ["MAX_REFINEMENTS", "REFINE", "SAFETY", "Met", "adaptable", "choose", "meet",
+           "next_mesh", "time_half"]
 
 REFINE = ("auto", "adapted", "uniform")  # how --tol chooses the mesh (auto: as the scene says)
+MAX_REFINEMENTS = 4  # the most meshes scaled (the starting one included)
+SAFETY = 0.8  # a mesh is scaled below what the estimate asks for, by this factor
 
 
 @dataclass
@@ -107,6 +111,36 @@ def choose(offer: Any, params: Any, refine: str = "auto") -> tuple[str, str | No
     return ("uniform", why) if why is not None else ("adapted", None)
 
 
+def time_half(params: Any, tol: float) -> Any:
+    """``params`` with adaptive time steps at rtol = tol/2, where the scene has them.
+
+    Raises:
+        ValueError: tol is not a number in (0, 0.5] (one line).
+    """
+    if not (isinstance(tol, float) and math.isfinite(tol) and 0 < tol <= 0.5):
+        raise ValueError(f"tol must be a number in (0, 0.5], got tol={tol}")
+    flat = flat_dict(params)
+    if "rtol" not in flat:
+        return params
+    if flat.get("dt") is None:
+        return dataclasses.replace(params, rtol=tol / 2)
+    return dataclasses.replace(params, dt=None, rtol=tol / 2)
+
+
+def next_mesh(params: Any, size_map: meshes.SizeMap | None, scale: float
+              ) -> tuple[Any, meshes.SizeMap | None] | None:
+    """The mesh with every size times ``scale``: the size field scaled, or, without one,
+    the parameters' sizes; None where it would exceed the cell limit."""
+    if size_map is not None:
+        scaled = size_map.scaled(scale)
+        return None if scaled.cells > meshes.max_cells() else (params, scaled)
+    try:
+        return dataclasses.replace(params, **{k: v * scale for k, v in
+                                              space_error.mesh_sizes(params).items()}), None
+    except ValueError:  # the scene's check of its cell count
+        return None
+
+
 def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str = "auto",
          say: Any = None) -> Met:
     """Run ``params`` at ``rtol = tol/2`` on a mesh whose worst relative spatial estimate
@@ -116,13 +150,9 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
         ValueError: a bad ``tol`` or ``refine`` (one line, before any run).
     """
     comm = MPI.COMM_WORLD if comm is None else comm
-    start = space_error.time_half(params, tol)
+    start = time_half(params, tol)
     refine, why = choose(offer, start, refine)
-    if refine == "uniform":
-        p, result, est, tried = space_error.meet(offer, start, tol, comm, say)
-        return Met(p, result, est, None, "uniform", why,
-                   [{"kind": "uniform", **row} for row in tried])
-    target, p = tol / 2, int(start.degree)
+    target, p = tol / 2, space_error.degree_of(start)
     rows: list[dict[str, Any]] = []
 
     def check(kind: str, params: Any, size_map: meshes.SizeMap | None) -> tuple[dict, Any]:
@@ -132,7 +162,8 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
         with meshes.adapted(size_map):
             result = offer.run(params, None, comm)
         est = space_error.estimate(offer, params, result, comm, size_map=size_map)
-        rows.append({"kind": kind, "dofs": space_error.dofs_of(result),
+        sizes = space_error.mesh_sizes(params) if size_map is None else {}
+        rows.append({"kind": kind, **sizes, "dofs": space_error.dofs_of(result),
                      "worst_relative": est.worst,
                      "run_time_s": comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)})
         if say is not None:
@@ -142,31 +173,25 @@ def meet(offer: Any, params: Any, tol: float, comm: Any = None, *, refine: str =
     def met(est: Any) -> bool:
         return est.worst is None or est.worst <= target
 
-    result, est = check("start", start, None)  # a mesh that meets it needs no adapting
-    if met(est):
-        return Met(start, result, est, None, "adapted", None, rows)
-    column, at, near = offer.adapt_observable(start)
-    found = adapt.refine_to(offer, start, target, comm, observable=adapt.Observable(
-        column, at, near), say=say)
-    rows += [{"kind": "adapting", "cells": r["cells"], "dofs": r["dofs"], "observable": column,
-              "worst_relative": r["estimate"], "run_time_s": r["total_s"]}
-             for r in found.rows]
-    size_map = found.size_map
-    if size_map is not None:  # else the starting mesh, estimated above
-        result, est = check("checked", start, size_map)
-    for _ in range(space_error.MAX_REFINEMENTS - 1):
+    # the starting mesh: where it meets the target, nothing is refined
+    result, est = check(refine if refine == "uniform" else "start", start, None)
+    size_map = None
+    if refine == "adapted" and not met(est):
+        column, at, near = offer.adapt_observable(start)
+        found = adapt.refine_to(offer, start, target, comm, observable=adapt.Observable(
+            column, at, near), say=say)
+        rows += [{"kind": "adapting", "cells": r["cells"], "dofs": r["dofs"],
+                  "observable": column, "worst_relative": r["estimate"],
+                  "run_time_s": r["total_s"]} for r in found.rows]
+        size_map = found.size_map
+        if size_map is not None:  # else the starting mesh, estimated above
+            result, est = check("checked", start, size_map)
+    for _ in range(MAX_REFINEMENTS - 1):  # scaled until every observable meets it
         if met(est):
             break
-        scale = space_error.SAFETY * (target / est.worst) ** (1.0 / p)
-        if size_map is not None:
-            if size_map.scaled(scale).cells > meshes.max_cells():
-                break  # not met: the summary says so, and the CLI warns
-            size_map = size_map.scaled(scale)
-        else:  # the starting mesh met the principal observable: scale its sizes
-            try:
-                start = dataclasses.replace(start, **{k: v * scale for k, v in
-                                                      space_error.mesh_sizes(start).items()})
-            except ValueError:  # a mesh over the cell limit: not met
-                break
-        result, est = check("scaled", start, size_map)
-    return Met(start, result, est, size_map, "adapted", None, rows)
+        nxt = next_mesh(start, size_map, SAFETY * (target / est.worst) ** (1.0 / p))
+        if nxt is None:
+            break  # not met within the cell limit: the summary says so, the CLI warns
+        start, size_map = nxt
+        result, est = check("uniform" if refine == "uniform" else "scaled", start, size_map)
+    return Met(start, result, est, size_map, refine, why, rows)

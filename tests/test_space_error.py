@@ -148,8 +148,11 @@ def test_the_companion_stops_at_the_decisive_state():
     cut = offer.decisive_end(p, result)
     assert cut is not None and cut.t_end == pytest.approx(2.6, rel=1e-12) and cut.t_end < p.t_end
     short = offer.run(cut, None, MPI.COMM_WORLD)
+    # the same steps, matrices and solves up to t = 2.5 in one process: the same floating-
+    # point operations, so equal but for the order of a reduction (a few ε; 64 ε allowed)
+    eps = np.finfo(float).eps
     for key in stretcher.SPACE_OBSERVABLES:
-        np.testing.assert_allclose(short[key], result[key], rtol=1e-12, err_msg=key)
+        np.testing.assert_allclose(short[key], result[key], rtol=64 * eps, err_msg=key)
     assert offer.decisive_end(cut, short) is None  # nothing left to cut
 
 
